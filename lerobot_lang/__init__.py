@@ -1,0 +1,1 @@
+"""lerobot-lang: language-conditioned imitation learning for LeRobot."""
