@@ -1,0 +1,231 @@
+"""Scripted expert with LanguagePolicies' primitives, IK through mink.
+
+LP's collect_data.py builds every demo from waypoint primitives: J (joint-linear), L (tool-linear),
+G (close the gripper), P (pour: a wrist-3 rotation) and an idle. Pick = approach -> grasp -> lift;
+pour = (collision waypoint) -> move over the bowl -> pour -> idle (facts §1.7). We add push. All
+joint paths use a minimum-jerk time law, so there are no joint jumps, and the expert replans from
+the measured state when the target moves or the cup leaves the gripper.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import mink
+import mujoco
+import numpy as np
+
+from lerobot_lang.envs import scene as sc
+
+GRASP_HEIGHT = 0.06  # m, TCP height when grasping a cup (LP: 0.115 m for its taller cups)
+APPROACH_BACKOFF = 0.12  # m, pre-grasp distance behind the cup along the approach
+SAFE_HEIGHT = 0.24  # m, TCP height of the collision waypoints
+LIFT = 0.12  # m
+POUR_HEIGHT = 0.19  # m, TCP height over the bowl while pouring
+PUSH_HEIGHT = 0.035
+PUSH_DISTANCE = 0.16
+TOOL_SPEED = 0.35  # m/s for tool-linear moves
+# LP's pour angles: 110 deg = "a little", 180 deg = "all" (facts §1.6, `amount`).
+POUR_ANGLE = {"little": np.deg2rad(110), "all": np.deg2rad(180)}
+POUR_HOLD = {"little": 2, "all": 14}  # control steps held at the pour angle
+HOME_TCP = np.array([-0.3, -0.3, 0.32])
+HOME_SEED = np.array([-2.36, -0.3, 1.9, 0.0, 1.57, 0.0])
+
+
+def min_jerk(n: int) -> np.ndarray:
+    """n samples of the minimum-jerk time law s(t) = 10t^3 - 15t^4 + 6t^5 on (0, 1]."""
+    t = np.arange(1, n + 1) / n
+    return 10 * t**3 - 15 * t**4 + 6 * t**5
+
+
+def tool_rotation(direction_xy: np.ndarray, roll: float = 0.0, down: bool = False) -> np.ndarray:
+    """TCP orientation: approach axis z horizontal along ``direction_xy``, fingers closing horizontally.
+
+    ``roll`` turns the frame about the approach axis, which is what a wrist-3 pour does.
+    ``down`` points the approach axis at the table instead (push).
+    """
+    u = np.array([direction_xy[0], direction_xy[1], 0.0])
+    u /= np.linalg.norm(u)
+    if down:
+        z, x = np.array([0.0, 0.0, -1.0]), np.array([-u[1], u[0], 0.0])
+    else:
+        z, x = u, np.array([-u[1], u[0], 0.0])
+    y = np.cross(z, x)
+    c, s = np.cos(roll), np.sin(roll)
+    x, y = c * x + s * y, -s * x + c * y
+    return np.stack([x, y, z], axis=1)
+
+
+class ArmIK:
+    """Differential IK on an arm-only copy of the scene (mink FrameTask on the ``tcp`` site)."""
+
+    def __init__(self):
+        self.model = mujoco.MjModel.from_xml_string(sc.build_mjcf(sc.SceneLayout(objects=[])))
+        self.configuration = mink.Configuration(self.model)
+        self.frame = mink.FrameTask("tcp", "site", position_cost=1.0, orientation_cost=0.5, lm_damping=1e-3)
+        self.posture = mink.PostureTask(self.model, cost=1e-4)
+        self.limits = [mink.ConfigurationLimit(self.model)]
+
+    def solve(self, pos: np.ndarray, rot: np.ndarray, q_seed: np.ndarray, max_iters: int = 400) -> np.ndarray:
+        """Joint angles (6) that put the TCP at ``pos`` with orientation ``rot``, near ``q_seed``."""
+        q = np.zeros(self.model.nq)
+        q[:6] = q_seed
+        self.configuration.update(q)
+        self.posture.set_target(q)
+        self.frame.set_target(mink.SE3.from_rotation_and_translation(mink.SO3.from_matrix(rot), pos))
+        for _ in range(max_iters):
+            vel = mink.solve_ik(self.configuration, [self.frame, self.posture], 0.1, "daqp", 1e-4, limits=self.limits)
+            self.configuration.integrate_inplace(vel, 0.1)
+            err = self.frame.compute_error(self.configuration)
+            if np.linalg.norm(err[:3]) < 5e-4 and np.linalg.norm(err[3:]) < 5e-3:
+                return self.configuration.q[:6].copy()
+        raise IKFailure(f"IK did not converge for TCP target {np.round(pos, 3).tolist()}")
+
+    def fk(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        data = self.configuration.data
+        data.qpos[:6] = q
+        mujoco.mj_kinematics(self.model, data)
+        return data.site_xpos[0].copy(), data.site_xmat[0].reshape(3, 3).copy()
+
+
+class IKFailure(RuntimeError):
+    pass
+
+
+_IK: ArmIK | None = None
+
+
+def arm_ik() -> ArmIK:
+    global _IK
+    if _IK is None:
+        _IK = ArmIK()
+    return _IK
+
+
+def home_joints() -> np.ndarray:
+    """The home pose: TCP above the workspace, pointing out along the workspace diagonal."""
+    return arm_ik().solve(HOME_TCP, tool_rotation(HOME_TCP[:2]), HOME_SEED)
+
+
+@dataclass
+class Segment:
+    """A run of 7-d joint targets produced by one primitive."""
+
+    primitive: str
+    phase: str
+    actions: list[np.ndarray]
+
+
+@dataclass
+class PlanBuilder:
+    """Chains primitives from a start configuration, keeping track of where the arm will be."""
+
+    q: np.ndarray
+    gripper: float
+    phase: str
+    segments: list[Segment] = field(default_factory=list)
+
+    def _add(self, primitive: str, qs: list[np.ndarray], grippers: list[float]) -> None:
+        acts = [np.append(q, g).astype(np.float32) for q, g in zip(qs, grippers, strict=True)]
+        self.segments.append(Segment(primitive, self.phase, acts))
+        if acts:
+            self.q, self.gripper = acts[-1][:6].astype(np.float64), float(acts[-1][6])
+
+    def joint_move(self, primitive: str, q_goal: np.ndarray, n: int | None = None) -> None:
+        """J: joint-linear with a minimum-jerk profile; n from the largest joint change if None."""
+        n = n or max(8, int(np.ceil(np.max(np.abs(q_goal - self.q)) / 0.06)))
+        q0 = self.q.copy()
+        self._add(primitive, [q0 + s * (q_goal - q0) for s in min_jerk(n)], [self.gripper] * n)
+
+    def tool_move(self, primitive: str, p_goal: np.ndarray, rot: np.ndarray) -> None:
+        """L: tool-linear (straight TCP line, fixed orientation) by chained IK solves."""
+        ik = arm_ik()
+        p0, _ = ik.fk(self.q)
+        n = max(6, int(np.ceil(np.linalg.norm(p_goal - p0) / (TOOL_SPEED / sc.CONTROL_HZ))))
+        qs, q = [], self.q
+        for s in min_jerk(n):
+            q = ik.solve(p0 + s * (p_goal - p0), rot, q)
+            qs.append(q)
+        self._add(primitive, qs, [self.gripper] * n)
+
+    def grip(self, primitive: str, closure: float, n: int = 8) -> None:
+        """G: close (or open) the gripper in place."""
+        g0 = self.gripper
+        self._add(primitive, [self.q.copy()] * n, [g0 + s * (closure - g0) for s in min_jerk(n)])
+
+    def wrist_roll(self, primitive: str, angle: float, n: int) -> None:
+        """P: LP's pour is a wrist-3 rotation (joint index 5)."""
+        q0 = self.q.copy()
+        qs = []
+        for s in min_jerk(n):
+            q = q0.copy()
+            q[5] += s * angle
+            qs.append(q)
+        self._add(primitive, qs, [self.gripper] * n)
+
+    def idle(self, primitive: str, n: int) -> None:
+        self._add(primitive, [self.q.copy()] * n, [self.gripper] * n)
+
+    def actions(self) -> list[tuple[str, str, np.ndarray]]:
+        return [(s.phase, s.primitive, a) for s in self.segments for a in s.actions]
+
+
+def plan_pick(q: np.ndarray, gripper: float, cup_xy: np.ndarray) -> PlanBuilder:
+    """Approach (via a collision waypoint above the pre-grasp) -> grasp -> lift."""
+    ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="pick")
+    rot = tool_rotation(cup_xy)
+    u = np.append(cup_xy / np.linalg.norm(cup_xy), 0.0)
+    grasp = np.array([cup_xy[0], cup_xy[1], GRASP_HEIGHT])
+    pre = grasp - APPROACH_BACKOFF * u
+    if gripper > 0.05:
+        plan.grip("open", 0.0, n=6)
+    above = ik.solve(pre + [0, 0, SAFE_HEIGHT - GRASP_HEIGHT], rot, plan.q)
+    plan.joint_move("approach", above)
+    plan.tool_move("approach", pre, rot)
+    plan.tool_move("approach", grasp, rot)
+    plan.grip("grasp", 1.0)
+    plan.tool_move("lift", grasp + [0, 0, LIFT], rot)
+    return plan
+
+
+def pour_offset(angle: float) -> float:
+    """Sideways offset (m) of the cup's mouth from the grasp point after rolling by ``angle``."""
+    return (sc.CUP_HEIGHT - GRASP_HEIGHT + 0.01) * np.sin(angle)
+
+
+def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -> PlanBuilder:
+    """(collision waypoint) -> move over the bowl -> pour (wrist-3 roll) -> roll back -> idle."""
+    ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="pour")
+    tcp, _ = ik.fk(plan.q)
+    rot_here = tool_rotation(tcp[:2])
+    if tcp[2] < SAFE_HEIGHT - 0.02:
+        plan.tool_move("move", np.array([tcp[0], tcp[1], SAFE_HEIGHT]), rot_here)
+    angle = POUR_ANGLE[amount]
+    # Put the grasp point beside the bowl centre so that the tilted mouth ends over it. Rolling
+    # the wrist by +angle swings the cup's mouth towards -x of the tool frame.
+    rot = tool_rotation(bowl_xy)
+    side = rot[:, 0]
+    target = np.array([bowl_xy[0], bowl_xy[1], POUR_HEIGHT]) + pour_offset(angle) * side
+    above = ik.solve(target + [0, 0, SAFE_HEIGHT - POUR_HEIGHT], rot, plan.q)
+    plan.joint_move("move", above)
+    plan.tool_move("move", target, rot)
+    plan.wrist_roll("pour", angle, n=int(np.ceil(0.5 * angle * sc.CONTROL_HZ / np.pi * 2)))
+    plan.idle("pour", POUR_HOLD[amount])
+    plan.wrist_roll("pour", -angle, n=14)
+    plan.idle("idle", 6)
+    return plan
+
+
+def plan_push(q: np.ndarray, gripper: float, obj_xy: np.ndarray, obj_radius: float) -> PlanBuilder:
+    """Closed gripper to the object's left (-x), push it right (+x) by PUSH_DISTANCE, back off."""
+    ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="push")
+    rot = tool_rotation(obj_xy)
+    start = np.array([obj_xy[0] - obj_radius - 0.06, obj_xy[1], PUSH_HEIGHT])
+    end = start + [PUSH_DISTANCE + 0.03, 0.0, 0.0]
+    plan.grip("close", 1.0, n=6)
+    above = ik.solve(start + [0, 0, SAFE_HEIGHT - PUSH_HEIGHT], rot, plan.q)
+    plan.joint_move("approach", above)
+    plan.tool_move("approach", start, rot)
+    plan.tool_move("push", end, rot)
+    plan.tool_move("retreat", end + [0, 0, SAFE_HEIGHT - PUSH_HEIGHT], rot)
+    return plan
