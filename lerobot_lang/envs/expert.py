@@ -21,12 +21,13 @@ GRASP_HEIGHT = 0.06  # m, TCP height when grasping a cup (LP: 0.115 m for its ta
 APPROACH_BACKOFF = 0.12  # m, pre-grasp distance behind the cup along the approach
 SAFE_HEIGHT = 0.24  # m, TCP height of the collision waypoints
 LIFT = 0.12  # m
-POUR_HEIGHT = 0.19  # m, TCP height over the bowl while pouring
+POUR_HEIGHT = 0.16  # m, TCP height over the bowl while pouring
 PUSH_HEIGHT = 0.035
 PUSH_DISTANCE = 0.16
 TOOL_SPEED = 0.35  # m/s for tool-linear moves
 # LP's pour angles: 110 deg = "a little", 180 deg = "all" (facts §1.6, `amount`).
 POUR_ANGLE = {"little": np.deg2rad(110), "all": np.deg2rad(180)}
+POUR_THROW = 0.05  # m, measured mean sideways flight of the poured balls
 POUR_HOLD = {"little": 2, "all": 14}  # control steps held at the pour angle
 HOME_TCP = np.array([-0.3, -0.3, 0.32])
 HOME_SEED = np.array([-2.36, -0.3, 1.9, 0.0, 1.57, 0.0])
@@ -170,6 +171,13 @@ class PlanBuilder:
         return [(s.phase, s.primitive, a) for s in self.segments for a in s.actions]
 
 
+def _rise_to_safe_height(plan: PlanBuilder, primitive: str = "approach") -> None:
+    """LP's collision waypoint: lift the tool straight up before any joint move near the table."""
+    tcp, rot = arm_ik().fk(plan.q)
+    if tcp[2] < SAFE_HEIGHT - 0.03:
+        plan.tool_move(primitive, np.array([tcp[0], tcp[1], SAFE_HEIGHT]), rot)
+
+
 def plan_pick(q: np.ndarray, gripper: float, cup_xy: np.ndarray) -> PlanBuilder:
     """Approach (via a collision waypoint above the pre-grasp) -> grasp -> lift."""
     ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="pick")
@@ -179,6 +187,7 @@ def plan_pick(q: np.ndarray, gripper: float, cup_xy: np.ndarray) -> PlanBuilder:
     pre = grasp - APPROACH_BACKOFF * u
     if gripper > 0.05:
         plan.grip("open", 0.0, n=6)
+    _rise_to_safe_height(plan)
     above = ik.solve(pre + [0, 0, SAFE_HEIGHT - GRASP_HEIGHT], rot, plan.q)
     plan.joint_move("approach", above)
     plan.tool_move("approach", pre, rot)
@@ -196,16 +205,14 @@ def pour_offset(angle: float) -> float:
 def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -> PlanBuilder:
     """(collision waypoint) -> move over the bowl -> pour (wrist-3 roll) -> roll back -> idle."""
     ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="pour")
-    tcp, _ = ik.fk(plan.q)
-    rot_here = tool_rotation(tcp[:2])
-    if tcp[2] < SAFE_HEIGHT - 0.02:
-        plan.tool_move("move", np.array([tcp[0], tcp[1], SAFE_HEIGHT]), rot_here)
+    _rise_to_safe_height(plan, "move")
     angle = POUR_ANGLE[amount]
     # Put the grasp point beside the bowl centre so that the tilted mouth ends over it. Rolling
-    # the wrist by +angle swings the cup's mouth towards -x of the tool frame.
+    # the wrist by +angle swings the cup's mouth towards -x of the tool frame, and the roll flings
+    # the balls a further ~5 cm that way (measured), hence POUR_THROW.
     rot = tool_rotation(bowl_xy)
     side = rot[:, 0]
-    target = np.array([bowl_xy[0], bowl_xy[1], POUR_HEIGHT]) + pour_offset(angle) * side
+    target = np.array([bowl_xy[0], bowl_xy[1], POUR_HEIGHT]) + (pour_offset(angle) + POUR_THROW) * side
     above = ik.solve(target + [0, 0, SAFE_HEIGHT - POUR_HEIGHT], rot, plan.q)
     plan.joint_move("move", above)
     plan.tool_move("move", target, rot)
@@ -216,16 +223,99 @@ def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -
     return plan
 
 
+def push_path(obj_xy: np.ndarray, obj_radius: float) -> tuple[np.ndarray, np.ndarray]:
+    """TCP start (left of the object, -x) and end of a push to the right (+x, image right)."""
+    start = np.array([obj_xy[0] - obj_radius - 0.06, obj_xy[1], PUSH_HEIGHT])
+    return start, start + [PUSH_DISTANCE + obj_radius + 0.03, 0.0, 0.0]
+
+
+def push_reachable(obj_xy: np.ndarray, obj_radius: float) -> bool:
+    """Whether the whole push stays in the arm's comfortable reach (0.35 .. 0.9 m from the base)."""
+    return all(0.35 <= np.hypot(*p[:2]) <= 0.9 for p in push_path(obj_xy, obj_radius))
+
+
 def plan_push(q: np.ndarray, gripper: float, obj_xy: np.ndarray, obj_radius: float) -> PlanBuilder:
     """Closed gripper to the object's left (-x), push it right (+x) by PUSH_DISTANCE, back off."""
     ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="push")
     rot = tool_rotation(obj_xy)
-    start = np.array([obj_xy[0] - obj_radius - 0.06, obj_xy[1], PUSH_HEIGHT])
-    end = start + [PUSH_DISTANCE + 0.03, 0.0, 0.0]
+    start, end = push_path(obj_xy, obj_radius)
     plan.grip("close", 1.0, n=6)
+    _rise_to_safe_height(plan)
     above = ik.solve(start + [0, 0, SAFE_HEIGHT - PUSH_HEIGHT], rot, plan.q)
     plan.joint_move("approach", above)
     plan.tool_move("approach", start, rot)
     plan.tool_move("push", end, rot)
     plan.tool_move("retreat", end + [0, 0, SAFE_HEIGHT - PUSH_HEIGHT], rot)
     return plan
+
+
+REPLAN_DISTANCE = 0.03  # m the target may drift from where the plan expected it before we replan
+
+
+class ExpertController:
+    """Closed-loop scripted expert for a ``LangTabletopEnv``: plans per phase, replans on surprises.
+
+    It replans when the current target moved (disturbance), when the cup left the gripper (knock:
+    it picks the cup again, then pours), and when the command changed (interjection).
+    """
+
+    def __init__(self, env):
+        self.env = env
+        phases = {"pick": ["pick"], "pour": ["pour"], "pick_pour": ["pick", "pour"], "push": ["push"]}[env.task]
+        self.todo = phases[1:]
+        self.replans = 0
+        self.q = env.sim.state()[:6].astype(np.float64)
+        self.gripper = float(env.sim.gripper)
+        self._plan_phase(phases[0])
+
+    @property
+    def done(self) -> bool:
+        return not self.queue and not self.todo
+
+    def _target_xy(self, phase: str) -> np.ndarray:
+        env = self.env
+        k = {"pick": env.cup_index, "push": env.spec.target_index,
+             "pour": env.spec.bowl_index if env.task == "pick_pour" else env.spec.target_index}[phase]
+        return env.sim.object_pos(k)[:2]
+
+    def _plan_phase(self, phase: str) -> None:
+        xy = self._target_xy(phase)
+        if phase == "pick":
+            plan = plan_pick(self.q, self.gripper, xy)
+        elif phase == "pour":
+            plan = plan_pour(self.q, self.gripper, xy, self.env.spec.amount)
+        else:
+            obj = self.env.scene[self.env.spec.target_index]
+            radius = sc.CUP_RADIUS if obj.kind == "cup" else sc.BOWL_RADIUS[obj.size]
+            plan = plan_push(self.q, self.gripper, xy, radius)
+        self.current, self.planned_xy, self.planned_spec = phase, xy.copy(), self.env.spec
+        self.queue = plan.actions()
+        self.primitive = self.queue[0][1] if self.queue else "idle"
+
+    def _phase_to_replan(self) -> str | None:
+        env = self.env
+        moved = np.linalg.norm(self._target_xy(self.current) - self.planned_xy) > REPLAN_DISTANCE
+        if env.spec is not self.planned_spec:
+            return self.current
+        if self.current == "pour" and env.sim.held is None:
+            self.todo.insert(0, "pour")  # the cup was knocked out of the gripper: pick it again, then pour
+            return "pick"
+        # Only a target that moves before contact is a disturbance; a push moves its target on purpose.
+        if moved and self.primitive in ("approach", "open", "close", "move"):
+            return self.current
+        return None
+
+    def act(self) -> tuple[np.ndarray, str, str]:
+        """The next 7-d joint target, with the LP phase and primitive it belongs to."""
+        phase = self._phase_to_replan()
+        if phase is not None:
+            self.replans += 1
+            self.q = self.env.sim.state()[:6].astype(np.float64)
+            self._plan_phase(phase)
+        if not self.queue and self.todo:
+            self._plan_phase(self.todo.pop(0))
+        if not self.queue:  # finished: hold the last pose
+            return np.append(self.q, self.gripper).astype(np.float32), self.current, "idle"
+        phase, self.primitive, action = self.queue.pop(0)
+        self.q, self.gripper = action[:6].astype(np.float64), float(action[6])
+        return action, phase, self.primitive

@@ -80,6 +80,15 @@ class SceneLayout:
         return [o.spec for o in self.objects]
 
 
+def footprint_radius(spec: ObjectSpec) -> float:
+    """Radius of the object's footprint on the table (m)."""
+    if spec.kind == "cup":
+        return CUP_RADIUS
+    if spec.kind == "bowl":
+        return BOWL_RADIUS[spec.size] * (np.sqrt(2) if spec.shape == "square" else 1.0)
+    return 0.09
+
+
 def _fmt(v) -> str:
     return " ".join(f"{float(x):.6g}" for x in np.atleast_1d(v))
 
@@ -272,7 +281,7 @@ def _balls_xml(cup: PlacedObject) -> str:
         out.append(
             f'<body name="ball_{cup.index}_{k}" pos="{_fmt(p)}"><freejoint/>'
             f'<geom type="sphere" size="{BALL_RADIUS}" mass="0.004" rgba="0.95 0.95 0.95 1" '
-            f'friction="0.3 0.005 0.0001" {_layer(_BALL)}/></body>'
+            f'friction="0.8 0.005 0.002" condim="6" solref="0.01 2" {_layer(_BALL)}/></body>'
         )
     return "\n".join(out)
 
@@ -294,7 +303,7 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
   <option timestep="{TIMESTEP}" integrator="implicitfast"/>
   <visual>
     <quality shadowsize="0" offsamples="0"/>
-    <global offwidth="{max(w, 640)}" offheight="{max(h, 480)}"/>
+    <global offwidth="{w}" offheight="{h}"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   </visual>
   <default><geom solimp="0.95 0.99 0.001" solref="0.004 1"/></default>

@@ -15,7 +15,7 @@ N_DETECTIONS = 6
 SUBSTEPS = round(1.0 / (sc.CONTROL_HZ * sc.TIMESTEP))
 GRIPPER_RATE = 1.0 / 6  # closure change per control step (0 -> 1 in 0.3 s)
 GRASP_CLOSURE = 0.5  # commanded closure above which a squeezed cup is held
-JOINT_LIMITS = np.array([[-2 * np.pi, 2 * np.pi]] * 6 + [[0.0, 1.0]])
+JOINT_LIMITS = np.array([[-2 * np.pi, 2 * np.pi]] * 6 + [[0.0, 1.0]], dtype=np.float32)
 
 
 class PhysicsUnstable(RuntimeError):
@@ -136,9 +136,10 @@ class TabletopSim:
     def object_up(self, k: int) -> np.ndarray:
         return self.data.xmat[self.obj_bodies[k]].reshape(3, 3)[:, 2].copy()
 
-    def closest_object(self) -> int:
-        """Index of the object closest to the TCP (LP's 'closest object' for pick/pour success)."""
-        d = [np.linalg.norm(self.object_pos(k)[:2] - self.tcp()[:2]) for k in range(len(self.obj_bodies))]
+    def closest_object(self, exclude: int | None = None) -> int:
+        """Index of the object closest to the TCP in the table plane (LP's 'closest object'), held cup excluded."""
+        d = [np.inf if k == exclude else np.linalg.norm(self.object_pos(k)[:2] - self.tcp()[:2])
+             for k in range(len(self.obj_bodies))]
         return int(np.argmin(d))
 
     def ball_positions(self) -> np.ndarray:
@@ -198,7 +199,7 @@ class TabletopSim:
         r = self._get_renderer(True)
         r.update_scene(self.data, camera)
         seg = r.render()
-        geom_ids = np.where(seg[:, :, 1] == mujoco.mjtObj.mjOBJ_GEOM, seg[:, :, 0], -1)
+        geom_ids = np.where(seg[:, :, 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[:, :, 0], -1)
         labels = self.geom_to_obj[geom_ids]
         h, w = labels.shape
         rows = []

@@ -1,0 +1,1 @@
+"""Dataset builders: one module per source format, all writing through :mod:`dataset_builders.writer`."""

@@ -1,0 +1,474 @@
+"""The one writer every dataset builder shares: EpisodeRecords -> one LeRobot v3.0 dataset.
+
+What a build leaves at OUT (everything but ``meta/lerobot_lang/`` is lerobot's own layout)::
+
+    meta/info.json, stats.json, tasks.parquet, episodes/...   lerobot metadata
+    data/chunk-*/file-*.parquet      frames + lerobot's language_persistent / language_events columns
+    videos/observation.images.<cam>/chunk-*/file-*.mp4
+    meta/lerobot_lang/episodes.jsonl one JSON object per episode, in episode order (the task spec):
+        {"episode_index", "length", "task", "spec", "success", "task_aug",
+         "subtasks": [{"start", "end", "text"}], "interjections": [{"frame", "text"}], "info"}
+    meta/lerobot_lang/build.json     {"command", "repo_id", "fps", "robot_type", "video_codec",
+                                      "total_episodes", "total_frames", "versions", ...builder params}
+
+Why a sidecar for the task spec: ``meta/info.json`` is parsed into lerobot's ``DatasetInfo``, which
+drops unknown keys, and ``meta/episodes`` parquet files are rewritten (unknown columns lost) by
+``aggregate_datasets`` and ``lerobot-edit-dataset``. A file under ``meta/`` travels with the dataset
+(``push_to_hub`` uploads the whole folder) but is not renumbered by lerobot's edit tools: after a
+``delete_episodes``/``split`` rebuild it with :func:`read_episode_entries` + the tool's mapping.
+
+Language columns are lerobot's (``lerobot.datasets.language``), written the way ``lerobot-annotate``
+writes them: rows are staged with ``EpisodeStaging``, checked with ``StagingValidator`` and written
+by ``LanguageColumnsWriter`` + ``Executor._ensure_annotation_metadata_in_info``. Per episode:
+``task_aug`` rows (role user, the task first, then its paraphrases), ``subtask`` rows (role
+assistant, at each phase's first frame), ``plan`` rows (the remaining subtasks, at t=0 and at
+every interjection: lerobot's validator requires that refresh), and for each interjection an
+``interjection`` event (role user) paired with a ``say`` speech atom (lerobot requires the pair).
+
+Atomic output: a build happens in ``.<OUT name>.partial-<pid>/`` next to OUT and is renamed to OUT
+only when complete. A killed build leaves only that hidden folder, which the next build into the
+same OUT removes (after restoring an old dataset it had moved aside, if it died mid-swap).
+
+Video codec: h264 by default. On this 2-core CPU, 1000 frames at 128x128 encoded in 3.7 s (h264)
+vs 3.3 s (libsvtav1, lerobot's default) and decoded in about the same time, but libsvtav1 kills the
+process with SIGFPE on small frames (16x16), so h264 is the robust choice at equal speed.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import importlib.metadata
+import io
+import itertools
+import json
+import os
+import platform
+import shutil
+from collections.abc import Callable, Iterable, Iterator, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import asdict, dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+from lerobot.annotations.steerable_pipeline.executor import Executor
+from lerobot.annotations.steerable_pipeline.reader import iter_episodes
+from lerobot.annotations.steerable_pipeline.staging import EpisodeStaging
+from lerobot.annotations.steerable_pipeline.validator import StagingValidator
+from lerobot.annotations.steerable_pipeline.writer import LanguageColumnsWriter, speech_atom
+from lerobot.configs.video import RGBEncoderConfig
+from lerobot.datasets.aggregate import aggregate_datasets
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from tqdm import tqdm
+
+from lerobot_lang.envs.episode import EpisodeRecord
+
+DEFAULT_ROBOT_TYPE = "ur5_lang_tabletop"
+DEFAULT_VIDEO_CODEC = "h264"
+STATE_NAMES = ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]
+OBJECT_FIELDS = ["class_id", "ymin", "xmin", "ymax", "xmax"]
+IMAGE_PREFIX = "observation.images."
+SIDECAR_DIR = Path("meta/lerobot_lang")
+EPISODES_FILE = SIDECAR_DIR / "episodes.jsonl"
+BUILD_FILE = SIDECAR_DIR / "build.json"
+VERSIONED_PACKAGES = ("lerobot_policy_lang", "lerobot", "mujoco", "numpy", "torch", "av", "pyarrow")
+RecordsFactory = Callable[[Sequence[int]], Iterable[EpisodeRecord]]
+
+
+@dataclass(frozen=True)
+class WriteOptions:
+    """How frames are written; shared by the in-process and the sharded paths."""
+
+    repo_id: str
+    fps: int
+    features: dict | None
+    robot_type: str
+    video_codec: str
+
+
+# ---------------------------------------------------------------- public API
+
+
+def features_from_record(record: EpisodeRecord) -> dict:
+    """lerobot feature specs for the frame arrays of ``record`` (images become videos)."""
+    features = {}
+    for key, array in record.frames.items():
+        shape = tuple(int(n) for n in array.shape[1:])
+        if key.startswith(IMAGE_PREFIX):
+            features[key] = {"dtype": "video", "shape": shape, "names": ["height", "width", "channels"]}
+        else:
+            features[key] = {"dtype": str(array.dtype), "shape": shape, "names": _default_names(key, shape)}
+    return features
+
+
+def check_output_dir(out: Path, overwrite: bool) -> Path:
+    """Return ``out`` resolved, or raise if a build may not write there."""
+    out = Path(out).expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise FileExistsError(f"output path {out} exists and is not a directory")
+    if out.exists() and not overwrite:
+        raise FileExistsError(f"output directory {out} already exists (pass overwrite=True / --overwrite to replace it)")
+    if out.exists() and any(out.iterdir()) and not (out / "meta" / "info.json").is_file():
+        raise FileExistsError(f"refusing to overwrite {out}: it is not empty and not a LeRobot dataset")
+    return out
+
+
+def write_dataset(
+    records: Iterable[EpisodeRecord],
+    out: Path,
+    *,
+    repo_id: str,
+    fps: int,
+    build_command: str,
+    features: dict | None = None,
+    robot_type: str = DEFAULT_ROBOT_TYPE,
+    overwrite: bool = False,
+    video_codec: str = DEFAULT_VIDEO_CODEC,
+    build_info: dict | None = None,
+) -> Path:
+    """Write ``records`` (in order: episode i = i-th record) as one LeRobot dataset at ``out``.
+
+    ``features`` defaults to :func:`features_from_record` of the first record. ``build_info`` is
+    merged into ``meta/lerobot_lang/build.json``. Returns the resolved ``out``.
+    """
+    out = check_output_dir(out, overwrite)
+    options = WriteOptions(repo_id, fps, features, robot_type, video_codec)
+    with _build_workspace(out) as workspace:
+        dataset = workspace / "dataset"
+        entries = _write_frames(records, dataset, options)
+        _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
+        _publish(dataset, out, workspace, overwrite)
+    return out
+
+
+def write_sharded(
+    make_records: RecordsFactory,
+    num_episodes: int,
+    out: Path,
+    *,
+    workers: int,
+    repo_id: str,
+    fps: int,
+    build_command: str,
+    features: dict | None = None,
+    robot_type: str = DEFAULT_ROBOT_TYPE,
+    overwrite: bool = False,
+    video_codec: str = DEFAULT_VIDEO_CODEC,
+    build_info: dict | None = None,
+) -> Path:
+    """Like :func:`write_dataset`, with ``workers`` processes each writing a contiguous shard.
+
+    ``make_records(indices)`` must yield the records of those episode indices, in order; it runs
+    in spawned worker processes, so it must be picklable (a module-level function or a
+    ``functools.partial`` of one). Shards are merged with lerobot's ``aggregate_datasets``; the
+    result equals the in-process build of ``make_records(range(num_episodes))`` episode by episode.
+    """
+    if num_episodes < 1:
+        raise ValueError(f"num_episodes must be >= 1, got {num_episodes}")
+    workers = max(1, min(workers, num_episodes))
+    if workers == 1:
+        return write_dataset(
+            make_records(range(num_episodes)),
+            out,
+            repo_id=repo_id,
+            fps=fps,
+            build_command=build_command,
+            features=features,
+            robot_type=robot_type,
+            overwrite=overwrite,
+            video_codec=video_codec,
+            build_info=build_info,
+        )
+    out = check_output_dir(out, overwrite)
+    options = WriteOptions(repo_id, fps, features, robot_type, video_codec)
+    with _build_workspace(out) as workspace:
+        dataset = workspace / "dataset"
+        shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
+        _merge_shards(shard_roots, dataset, repo_id)
+        _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
+        _publish(dataset, out, workspace, overwrite)
+    return out
+
+
+def read_episode_entries(root: Path) -> list[dict]:
+    """The per-episode task-spec entries of the dataset at ``root`` (see the module docstring)."""
+    path = Path(root) / EPISODES_FILE
+    with path.open(encoding="utf-8") as f:
+        return [json.loads(line) for line in f if line.strip()]
+
+
+def read_build_info(root: Path) -> dict:
+    """The ``meta/lerobot_lang/build.json`` of the dataset at ``root``."""
+    return json.loads((Path(root) / BUILD_FILE).read_text(encoding="utf-8"))
+
+
+# ---------------------------------------------------------------- frames
+
+
+def _default_names(key: str, shape: tuple[int, ...]) -> list[str] | None:
+    if key in ("observation.state", "action") and shape == (len(STATE_NAMES),):
+        return list(STATE_NAMES)
+    if key == "observation.objects" and shape[-1:] == (len(OBJECT_FIELDS),):
+        return list(OBJECT_FIELDS)
+    return None
+
+
+def _write_frames(
+    records: Iterable[EpisodeRecord], root: Path, options: WriteOptions, *, desc: str = "episodes", position: int = 0
+) -> list[dict]:
+    """Write the frames of ``records`` with lerobot's recorder; return their sidecar entries."""
+    records = iter(records)
+    first = next(records, None)
+    if first is None:
+        raise ValueError(f"no episodes to write into {root}")
+    features = options.features or features_from_record(first)
+    dataset = LeRobotDataset.create(
+        repo_id=options.repo_id,
+        fps=options.fps,
+        features=features,
+        root=root,
+        robot_type=options.robot_type,
+        use_videos=True,
+        video_backend="pyav",
+        rgb_encoder=RGBEncoderConfig(vcodec=options.video_codec),
+        streaming_encoding=True,
+    )
+    entries = []
+    bar = tqdm(desc=desc, unit="ep", position=position)
+    try:
+        for index, record in enumerate(itertools.chain([first], records)):
+            _check_record(record, features, index)
+            _add_episode(dataset, record)
+            entries.append(_episode_entry(record, index))
+            bar.update()
+    except BaseException:
+        if dataset.has_pending_frames():
+            dataset.clear_episode_buffer()
+        raise
+    finally:
+        bar.close()
+        dataset.finalize()
+    return entries
+
+
+def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
+    """Raise a ValueError naming the episode if ``record`` does not fit ``features``."""
+    where = f"episode {index} ({record.task!r})"
+    missing, extra = set(features) - set(record.frames), set(record.frames) - set(features)
+    if missing or extra:
+        raise ValueError(f"{where}: frame keys differ from the features (missing {sorted(missing)}, extra {sorted(extra)})")
+    for key, spec in features.items():
+        array = record.frames[key]
+        dtype = "uint8" if spec["dtype"] == "video" else spec["dtype"]
+        if array.shape != (record.length, *spec["shape"]) or str(array.dtype) != dtype:
+            raise ValueError(
+                f"{where}: {key} is {array.dtype}{list(array.shape)}, expected {dtype}{[record.length, *spec['shape']]}"
+            )
+    starts = [s.start for s in record.subtasks]
+    if starts != sorted(set(starts)) or any(not 0 <= s.start < s.end <= record.length for s in record.subtasks):
+        raise ValueError(f"{where}: subtasks must start on distinct, increasing frames within 0..{record.length}")
+    frames = [i.frame for i in record.interjections]
+    if len(set(frames)) != len(frames) or any(not 0 <= f < record.length for f in frames):
+        raise ValueError(f"{where}: interjections must be on distinct frames within 0..{record.length - 1}")
+
+
+def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord) -> None:
+    for t in range(record.length):
+        frame = {key: array[t] for key, array in record.frames.items()}
+        dataset.add_frame({**frame, "task": record.task})
+    dataset.save_episode()
+
+
+def _episode_entry(record: EpisodeRecord, index: int) -> dict:
+    """The JSON-able sidecar entry of one episode (also the input of its language rows)."""
+    entry = {
+        "episode_index": index,
+        "length": record.length,
+        "task": record.task,
+        "spec": record.spec,
+        "success": bool(record.success),
+        "task_aug": list(record.task_aug),
+        "subtasks": [asdict(s) for s in record.subtasks],
+        "interjections": [asdict(i) for i in record.interjections],
+        "info": record.info,
+    }
+    return json.loads(json.dumps(entry, default=_json_default))
+
+
+def _json_default(value):
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"{type(value).__name__} in an episode's spec/info is not JSON-serialisable")
+
+
+# ---------------------------------------------------------------- shards
+
+
+def _shard_ranges(num_episodes: int, workers: int) -> list[range]:
+    bounds = np.linspace(0, num_episodes, workers + 1).round().astype(int)
+    return [range(a, b) for a, b in itertools.pairwise(bounds) if b > a]
+
+
+def _write_shard(make_records: RecordsFactory, indices: range, root: Path, options: WriteOptions, position: int) -> list[dict]:
+    """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
+    desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
+    return _write_frames(make_records(indices), root, options, desc=desc, position=position)
+
+
+def _write_shards(
+    make_records: RecordsFactory, num_episodes: int, workers: int, shards_dir: Path, options: WriteOptions
+) -> tuple[list[Path], list[dict]]:
+    """Write the shards in parallel; return their roots and the globally renumbered entries."""
+    ranges = _shard_ranges(num_episodes, workers)
+    roots = [shards_dir / f"shard-{k:03d}" for k in range(len(ranges))]
+    shards_dir.mkdir(parents=True)
+    pool = ProcessPoolExecutor(
+        max_workers=len(ranges), mp_context=get_context("spawn"), initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),)
+    )
+    with pool:
+        jobs = [pool.submit(_write_shard, make_records, r, root, options, k) for k, (r, root) in enumerate(zip(ranges, roots))]
+        try:
+            shard_entries = [job.result() for job in jobs]
+        except BaseException:
+            pool.shutdown(cancel_futures=True)
+            raise
+    entries = [
+        {**entry, "episode_index": r.start + entry["episode_index"]}
+        for r, shard in zip(ranges, shard_entries, strict=True)
+        for entry in shard
+    ]
+    return roots, entries
+
+
+def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
+    aggregate_datasets(
+        repo_ids=[f"{repo_id}-{root.name}" for root in shard_roots], aggr_repo_id=repo_id, roots=shard_roots, aggr_root=dataset
+    )
+
+
+# ---------------------------------------------------------------- language + sidecar
+
+
+def _finish_dataset(dataset: Path, entries: list[dict], workspace: Path, build: dict) -> None:
+    """Write the sidecar files and lerobot's language columns into the finished frames."""
+    (dataset / SIDECAR_DIR).mkdir(parents=True)
+    lines = "".join(json.dumps(entry, sort_keys=True, ensure_ascii=False) + "\n" for entry in entries)
+    (dataset / EPISODES_FILE).write_text(lines, encoding="utf-8")
+    (dataset / BUILD_FILE).write_text(json.dumps(build, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    _write_language_columns(dataset, entries, workspace / "language_staging")
+
+
+def _write_language_columns(dataset: Path, entries: list[dict], staging_dir: Path) -> None:
+    """Stage, validate and write the language rows with lerobot's annotation writer."""
+    episodes = list(iter_episodes(dataset))
+    for episode, entry in zip(episodes, entries, strict=True):
+        persistent, events = _language_rows(entry, episode.frame_timestamps)
+        staging = EpisodeStaging(staging_dir, episode.episode_index)
+        staging.write("plan", persistent)
+        staging.write("interjections", events)
+    video_keys = tuple(key for key in _info_features(dataset) if key.startswith(IMAGE_PREFIX))
+    report = StagingValidator(dataset_camera_keys=video_keys).validate(episodes, staging_dir)
+    if not report.ok:
+        raise ValueError(f"language rows for {dataset} failed lerobot's validation: {report.errors[:5]}")
+    LanguageColumnsWriter().write_all(episodes, staging_dir, dataset)
+    with contextlib.redirect_stdout(io.StringIO()):  # it prints an "[annotate] ..." progress line
+        Executor._ensure_annotation_metadata_in_info(dataset)
+
+
+def _language_rows(entry: dict, frame_timestamps: Sequence[float]) -> tuple[list[dict], list[dict]]:
+    """(persistent rows, event rows) of one episode; timestamps are the parquet's own frame times."""
+    t0 = frame_timestamps[0]
+    persistent = [_row("user", text, "task_aug", t0) for text in dict.fromkeys([entry["task"], *entry["task_aug"]])]
+    persistent += [_row("assistant", s["text"], "subtask", frame_timestamps[s["start"]]) for s in entry["subtasks"]]
+    plan_frames = sorted({0, *(i["frame"] for i in entry["interjections"])})
+    persistent += [_row("assistant", _plan_text(entry, f), "plan", frame_timestamps[f]) for f in plan_frames]
+    events = []
+    for interjection in entry["interjections"]:
+        t = frame_timestamps[interjection["frame"]]
+        events += [_row("user", interjection["text"], "interjection", t), speech_atom(t, f"Okay: {interjection['text']}")]
+    return persistent, events
+
+
+def _row(role: str, content: str, style: str, timestamp: float) -> dict:
+    return {"role": role, "content": content, "style": style, "timestamp": float(timestamp), "camera": None, "tool_calls": None}
+
+
+def _plan_text(entry: dict, frame: int) -> str:
+    """A numbered list of the subtasks not finished at ``frame`` (the task if there are none)."""
+    steps = [s["text"] for s in entry["subtasks"] if s["end"] > frame] or [entry["task"]]
+    return "\n".join(f"{n}. {text}" for n, text in enumerate(steps, start=1))
+
+
+def _info_features(dataset: Path) -> dict:
+    return json.loads((dataset / "meta" / "info.json").read_text(encoding="utf-8"))["features"]
+
+
+def _build_json(options: WriteOptions, command: str, build_info: dict | None, entries: list[dict]) -> dict:
+    return {
+        "command": command,
+        "repo_id": options.repo_id,
+        "fps": options.fps,
+        "robot_type": options.robot_type,
+        "video_codec": options.video_codec,
+        "total_episodes": len(entries),
+        "total_frames": sum(entry["length"] for entry in entries),
+        "versions": _versions(),
+        **(build_info or {}),
+    }
+
+
+def _versions() -> dict:
+    versions = {"python": platform.python_version()}
+    for name in VERSIONED_PACKAGES:
+        with contextlib.suppress(importlib.metadata.PackageNotFoundError):
+            versions[name] = importlib.metadata.version(name)
+    return versions
+
+
+# ---------------------------------------------------------------- atomic output
+
+
+@contextlib.contextmanager
+def _build_workspace(out: Path) -> Iterator[Path]:
+    """A fresh ``.<name>.partial-<pid>`` folder next to ``out``, removed when the build ends."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_workspaces(out)
+    workspace = out.parent / f".{out.name}.partial-{os.getpid()}"
+    shutil.rmtree(workspace, ignore_errors=True)
+    workspace.mkdir()
+    try:
+        yield workspace
+    finally:
+        shutil.rmtree(workspace, ignore_errors=True)
+
+
+def _remove_stale_workspaces(out: Path) -> None:
+    """Delete the workspaces of dead builds into ``out``; restore a dataset one had moved aside."""
+    for workspace in out.parent.glob(f".{out.name}.partial-*"):
+        pid = workspace.name.rpartition("-")[2]
+        if not pid.isdigit() or _process_alive(int(pid)):
+            continue
+        previous = workspace / "previous"
+        if previous.is_dir() and not out.exists():
+            os.rename(previous, out)
+        shutil.rmtree(workspace)
+
+
+def _process_alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:
+        return True
+    return True
+
+
+def _publish(dataset: Path, out: Path, workspace: Path, overwrite: bool) -> None:
+    """Move the finished ``dataset`` to ``out``; an old ``out`` is moved aside into ``workspace`` first."""
+    if out.exists():
+        check_output_dir(out, overwrite)  # it may have appeared while we were building
+        os.rename(out, workspace / "previous")
+    os.rename(dataset, out)

@@ -1,0 +1,93 @@
+"""One scripted-expert episode in ``lang_tabletop``, recorded as an ``EpisodeRecord``."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask
+from lerobot_lang.envs.expert import ExpertController, IKFailure
+from lerobot_lang.envs.protocols import Protocol
+from lerobot_lang.envs.tabletop import MAX_EPISODE_STEPS, LangTabletopEnv
+from lerobot_lang.language import generate_paraphrases, subtask_sentences
+
+N_PARAPHRASES = 5
+
+
+def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Protocol | None = None,
+                    cameras=("top",)) -> EpisodeRecord:
+    """Run the expert on the scene of ``seed``; deterministic for a seed. ``record.success`` says if it worked."""
+    env = LangTabletopEnv(task, camera_size=camera_size, cameras=cameras, protocol=protocol, terminate_on_success=False)
+    try:
+        obs, info = env.reset(seed=seed)
+        first_spec, first_sentence = env.spec, env.task_description
+        frames = {"observation.state": [], "action": [], "observation.objects": []}
+        frames.update({f"observation.images.{c}": [] for c in cameras})
+        phases: list[str] = []
+        try:
+            expert = ExpertController(env)
+            while not expert.done and len(phases) < MAX_EPISODE_STEPS[task]:
+                action, phase, _ = expert.act()
+                _append_frame(frames, obs, action, cameras)
+                phases.append(phase)
+                obs, _, terminated, _, info = env.step(action)
+                if terminated:
+                    break
+            failure = None
+        except IKFailure as err:
+            failure = str(err)
+        rng = np.random.default_rng([seed, 7])
+        record = EpisodeRecord(
+            frames={k: np.stack(v) if v else np.zeros((0,)) for k, v in frames.items()},
+            task=first_sentence,
+            spec=_spec_dict(env, first_spec),
+            task_aug=generate_paraphrases(first_spec, env.scene, rng, n=N_PARAPHRASES,
+                                          vocabulary=env.protocol.vocabulary, exclude=[first_sentence]),
+            subtasks=_subtasks(phases, subtask_sentences(first_spec, env.scene, rng, env.protocol.vocabulary)
+                               if task == "pick_pour" else [first_sentence]),
+            interjections=[Interjection(frame=t, text=text) for t, text in env.interjections],
+            success=failure is None and bool(info["is_success"]) and len(phases) > 0,
+            info={k: _jsonable(v) for k, v in info.items()} | {
+                "replans": getattr(locals().get("expert"), "replans", 0), "failure": failure, "seed": seed},
+        )
+        return record
+    finally:
+        env.close()
+
+
+def _append_frame(frames: dict, obs: dict, action: np.ndarray, cameras) -> None:
+    frames["observation.state"].append(obs["agent_pos"])
+    frames["action"].append(np.asarray(action, dtype=np.float32))
+    frames["observation.objects"].append(obs["objects"])
+    for c in cameras:
+        frames[f"observation.images.{c}"].append(obs["pixels"][c])
+
+
+def _subtasks(phases: list[str], sentences: list[str]) -> list[Subtask]:
+    """One ``subtask`` row per run of the same LP phase; the text is that phase's own sentence."""
+    by_phase = dict(zip(["pick", "pour"], sentences, strict=False)) if len(sentences) == 2 else {}
+    out: list[Subtask] = []
+    for t, phase in enumerate(phases):
+        if out and out[-1].text == by_phase.get(phase, sentences[0]) and out[-1].end == t:
+            out[-1].end = t + 1
+        else:
+            out.append(Subtask(start=t, end=t + 1, text=by_phase.get(phase, sentences[0])))
+    return out
+
+
+def _spec_dict(env: LangTabletopEnv, first_spec) -> dict:
+    spec = first_spec.to_dict()
+    spec["cup_index"] = int(env.cup_index) if env.spec is first_spec else None
+    spec["scene"] = [o.to_dict() | {"xy": [round(float(v), 4) for v in env.start_xy[k]]}
+                     for k, o in enumerate(env.scene)]
+    spec["protocol"] = env.protocol.to_dict()
+    if env.spec is not first_spec:
+        spec["final"] = env.spec.to_dict()
+    return spec
+
+
+def _jsonable(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v

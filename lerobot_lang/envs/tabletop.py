@@ -1,0 +1,292 @@
+"""``lang_tabletop``: the gymnasium env (LanguagePolicies' scene in MuJoCo, with a sentence per episode).
+
+Observations: ``pixels`` (dict of camera images, uint8 HxWx3), ``agent_pos`` (7: six joints in rad and
+the gripper closure 0..1) and ``objects`` (LP's 6x5 detection rows). Action: 7-d absolute joint
+targets (the commanded next state) at 20 Hz. NaN/inf actions raise ``ValueError``; finite actions
+outside the joint limits are clipped to them.
+"""
+
+from __future__ import annotations
+
+import logging
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from lerobot_lang.envs import scene as sc
+from lerobot_lang.envs.protocols import Protocol
+from lerobot_lang.envs.sim import GRASP_CLOSURE, JOINT_LIMITS, N_DETECTIONS, PhysicsUnstable, TabletopSim
+from lerobot_lang.language import generate_sentence, interjection_sentence, make_spec
+
+TASKS = ("pick", "pour", "pick_pour", "push")
+ENV_FPS = sc.CONTROL_HZ
+MAX_EPISODE_STEPS = {"pick": 200, "pour": 200, "pick_pour": 360, "push": 200}
+PUSH_SUCCESS_DISTANCE = 0.08  # m moved to the right (+x, image right) for push success
+logger = logging.getLogger(__name__)
+
+
+class LangTabletopEnv(gym.Env):
+    """A UR5-like arm on a table with LP's cups and bowls; one language command per episode."""
+
+    metadata = {"render_modes": ["rgb_array"], "render_fps": ENV_FPS}
+
+    def __init__(self, task: str = "pick", camera_size=(128, 128), cameras=("top",), protocol: Protocol | dict | None = None,
+                 render_mode: str = "rgb_array", terminate_on_success: bool = True):
+        if task not in TASKS:
+            raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
+        self.task = task
+        self.camera_size = tuple(int(v) for v in camera_size)
+        self.cameras = tuple(cameras)
+        self.protocol = protocol if isinstance(protocol, Protocol) else Protocol(**(protocol or {}))
+        self.render_mode = render_mode
+        self.terminate_on_success = terminate_on_success
+        h, w = self.camera_size
+        self.observation_space = spaces.Dict({
+            "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
+            "agent_pos": spaces.Box(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1], dtype=np.float32),
+            "objects": spaces.Box(0.0, 23.0, (N_DETECTIONS, 5), dtype=np.float32),
+        })
+        self.action_space = spaces.Box(JOINT_LIMITS[:, 0].astype(np.float32), JOINT_LIMITS[:, 1].astype(np.float32), dtype=np.float32)
+        self.sim: TabletopSim | None = None
+        self.task_description = ""
+        self.spec = None
+
+    # ------------------------------------------------------------------------------ episode setup
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        from lerobot_lang.envs.expert import home_joints
+
+        if self.sim is not None:
+            self.sim.close()
+        rng = self.np_random
+        for _ in range(100):
+            layout = sc.sample_layout(rng, self.protocol.clutter, self.protocol.illumination)
+            candidates = self._candidates(layout)
+            if len(candidates) >= (2 if self.protocol.interjection else 1):
+                break
+        self.sim = TabletopSim(layout, self.camera_size, self.cameras)
+        self.scene = layout.specs
+        self.spec = make_spec(self.task, self.scene, rng, target_index=int(rng.choice(candidates)))
+        self.task_description = generate_sentence(self.spec, self.scene, rng, self.protocol.vocabulary)
+        self.home = home_joints()
+        self.sim.set_arm(self.home)
+        self.cup_index = self.spec.target_index if self.task in ("pick", "pick_pour") else int(rng.choice(self.sim.cup_indices))
+        self.t = 0
+        self.events: list[tuple[int, str]] = []
+        self.interjections: list[tuple[int, str]] = []
+        self._init_latches()
+        if self.task == "pour":
+            self._start_with_cup_in_hand()
+        self._schedule_events(rng)
+        self.start_xy = {k: self.sim.object_pos(k)[:2].copy() for k in range(len(layout.objects))}
+        return self._observation(), self._info(False)
+
+    def _candidates(self, layout: sc.SceneLayout) -> list[int]:
+        """Objects that can be this task's target (for push: only those whose push stays in reach)."""
+        from lerobot_lang.envs.expert import push_reachable
+
+        kind = {"pick": "cup", "pick_pour": "cup", "pour": "bowl"}.get(self.task)
+        if kind:
+            return [o.index for o in layout.objects if o.spec.kind == kind]
+        return [o.index for o in layout.objects if o.spec.kind in ("cup", "bowl")
+                and push_reachable(o.xy, sc.footprint_radius(o.spec))]
+
+    def _init_latches(self) -> None:
+        self.closest_at_grasp: int | None = None
+        self.closest_at_drop: int | None = None
+        self.pick_done = False
+        self.physics_unstable = False
+        self._last_gripper = self.sim.gripper
+
+    def _start_with_cup_in_hand(self) -> None:
+        """``pour`` starts where LP's pick sub-task ends: the cup grasped and lifted."""
+        from lerobot_lang.envs.expert import plan_pick
+
+        plan = plan_pick(self.home, 0.0, self.sim.object_pos(self.cup_index)[:2])
+        for _, _, a in plan.actions():
+            self.sim.step(a)
+        self.home = plan.q.copy()
+        self.pick_done = True
+        if self.sim.held != self.cup_index:
+            logger.warning("pour reset: the scripted pick did not grasp the cup")
+
+    def _schedule_events(self, rng: np.random.Generator) -> None:
+        """Disturbance and interjection times, as fractions of a typical expert episode."""
+        typical = {"pick": 75, "pour": 70, "pick_pour": 150, "push": 80}[self.task]
+        if self.protocol.disturbance == "move" or (self.protocol.disturbance and self.task in ("pour", "push")):
+            self.events.append((int(typical * rng.uniform(0.2, 0.35)), "move"))
+        elif self.protocol.disturbance == "knock":
+            self.events.append((-1, "knock"))  # fires once the cup is lifted
+        if self.protocol.interjection:
+            self.events.append((int(typical * rng.uniform(0.15, 0.3)), "interjection"))
+
+    # ------------------------------------------------------------------------------ stepping
+    def step(self, action):
+        action = self._validate_action(action)
+        try:
+            self.sim.step(action)
+        except PhysicsUnstable as err:
+            logger.warning("lang_tabletop: %s; the episode ends and reset() rebuilds the scene", err)
+            self.physics_unstable = True
+            return self._last_obs, 0.0, True, False, self._info(False)
+        self.t += 1
+        self._fire_events()
+        self._update_latches()
+        success = self._success()
+        obs = self._observation()
+        return obs, float(success), bool(success and self.terminate_on_success), False, self._info(success)
+
+    def _validate_action(self, action) -> np.ndarray:
+        a = np.asarray(action, dtype=np.float64).reshape(-1)
+        if a.shape != (7,):
+            raise ValueError(f"lang_tabletop action must have 7 values (6 joints + gripper), got shape {np.shape(action)}")
+        if not np.isfinite(a).all():
+            raise ValueError(f"lang_tabletop action contains NaN/inf: {a.tolist()}")
+        return np.clip(a, JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1])
+
+    def _fire_events(self) -> None:
+        for when, kind in list(self.events):
+            lifted = self.sim.held == self.cup_index and self.sim.object_pos(self.cup_index)[2] > 0.08
+            if (kind == "knock" and lifted) or (kind != "knock" and self.t == when):
+                self.events.remove((when, kind))
+                getattr(self, f"_event_{kind}")()
+
+    def _event_move(self) -> None:
+        """Disturbance: the current target jumps to a new free spot (LP's distance rules)."""
+        k = self._current_target()
+        if self.sim.held == k:
+            return
+        others = [self.sim.object_pos(j)[:2] for j in range(len(self.scene)) if j != k]
+        new_xy = sc.sample_positions(self.np_random, 1, taken=others)[0]
+        self._teleport(k, new_xy)
+
+    def _event_knock(self) -> None:
+        """Disturbance: the held cup is knocked out of the gripper and lands upright near its start."""
+        k = self.cup_index
+        self.sim.release()
+        others = [self.sim.object_pos(j)[:2] for j in range(len(self.scene)) if j != k]
+        new_xy = sc.sample_positions(self.np_random, 1, taken=others)[0]
+        self._teleport(k, new_xy)
+
+    def _teleport(self, k: int, xy: np.ndarray) -> None:
+        """Move object k (and, for a cup, its balls) upright to ``xy`` on the table."""
+        import mujoco
+
+        m, d = self.sim.model, self.sim.data
+        body = self.sim.obj_bodies[k]
+        adr = m.jnt_qposadr[m.body_jntadr[body]]
+        shift = np.array([xy[0], xy[1], 0.0]) - d.qpos[adr:adr + 3]
+        d.qpos[adr:adr + 3] += shift
+        d.qpos[adr + 3:adr + 7] = [1, 0, 0, 0]
+        for b in self.sim.ball_bodies.get(k, []):
+            badr = m.jnt_qposadr[m.body_jntadr[b]]
+            d.qpos[badr:badr + 3] += shift
+        d.qvel[:] = 0.0
+        mujoco.mj_forward(m, d)
+
+    def _event_interjection(self) -> None:
+        """The command changes mid-episode to another object of the same role."""
+        role = "bowl_index" if self.task == "pick_pour" and self.pick_done else "target_index"
+        current = getattr(self.spec, role)
+        if self.task == "push":
+            options = [j for j in self._candidates(self.sim.layout) if j != current]
+        else:
+            options = [j for j, o in enumerate(self.scene) if o.kind == self.scene[current].kind and j != current]
+        if not options:
+            return
+        kwargs = dict(target_index=self.spec.target_index, bowl_index=self.spec.bowl_index, amount=self.spec.amount)
+        kwargs[role] = int(self.np_random.choice(options))
+        self.spec = make_spec(self.task, self.scene, self.np_random, **kwargs)
+        if self.task in ("pick", "pick_pour"):
+            self.cup_index = self.spec.target_index
+        self.task_description = interjection_sentence(self.spec, self.scene, self.np_random, self.protocol.vocabulary)
+        self.interjections.append((self.t, self.task_description))
+
+    def _current_target(self) -> int:
+        if self.task == "pick_pour" and self.pick_done:
+            return self.spec.bowl_index
+        return self.spec.target_index
+
+    def _update_latches(self) -> None:
+        s = self.sim
+        if self._last_gripper < GRASP_CLOSURE <= s.gripper and self.closest_at_grasp is None:
+            self.closest_at_grasp = s.closest_object(exclude=None)
+        self._last_gripper = s.gripper
+        if self.task in ("pick", "pick_pour") and not self.pick_done:
+            self.pick_done = self._picked()
+        if self.closest_at_drop is None and (~s.balls_in_cups()).any():
+            self.closest_at_drop = s.closest_object(exclude=s.held)
+
+    # ------------------------------------------------------------------------------ success
+    def _picked(self) -> bool:
+        k = self.cup_index
+        return (self.sim.held == k and self.sim.object_pos(k)[2] > 0.05
+                and self.closest_at_grasp == k)
+
+    def _pour_stats(self) -> tuple[int, int]:
+        """(balls dropped out of their cup, balls resting in the target bowl)."""
+        bowl = self.spec.bowl_index if self.task == "pick_pour" else self.spec.target_index
+        dropped = int((~self.sim.balls_in_cups()).sum())
+        return dropped, self.sim.balls_in_bowls().get(bowl, 0)
+
+    def _poured(self) -> bool:
+        # LP: > 50 % of the dropped balls in the target bowl, and the closest object at the first drop is it.
+        bowl = self.spec.bowl_index if self.task == "pick_pour" else self.spec.target_index
+        dropped, inside = self._pour_stats()
+        return dropped > 0 and inside > 0.5 * dropped and self.closest_at_drop == bowl
+
+    def _pushed(self) -> bool:
+        k = self.spec.target_index
+        moved = self.sim.object_pos(k)[:2] - self.start_xy[k]
+        return moved[0] >= PUSH_SUCCESS_DISTANCE and abs(moved[1]) < 0.06 and self.sim.object_up(k)[2] > 0.9
+
+    def _success(self) -> bool:
+        if self.task == "pick":
+            return self._picked()
+        if self.task == "pour":
+            return self._poured()
+        if self.task == "pick_pour":
+            return self.pick_done and self._poured()
+        return self._pushed()
+
+    # ------------------------------------------------------------------------------ outputs
+    def _observation(self) -> dict:
+        obs = {
+            "pixels": {c: self.sim.render(c) for c in self.cameras},
+            "agent_pos": self.sim.state(),
+            "objects": self.sim.detections("top"),
+        }
+        self._last_obs = obs
+        return obs
+
+    def _info(self, success: bool) -> dict:
+        s = self.sim
+        bowls = np.full(N_DETECTIONS, -1, dtype=np.int64)
+        for k, n in s.balls_in_bowls().items():
+            if k < N_DETECTIONS:
+                bowls[k] = n
+        dropped, in_target = (self._pour_stats() if self.task in ("pour", "pick_pour") else (0, 0))
+        target = self._current_target()
+        return {
+            "is_success": bool(success),
+            "grasped": -1 if s.held is None else int(s.held),
+            "balls_in_bowls": bowls,
+            "balls_dropped": dropped,
+            "balls_in_target": in_target,
+            "tcp_to_target": float(np.linalg.norm(s.tcp() - s.object_pos(target))),
+            "closest_object": s.closest_object(exclude=s.held),
+            "closest_at_grasp": -1 if self.closest_at_grasp is None else self.closest_at_grasp,
+            "closest_at_drop": -1 if self.closest_at_drop is None else self.closest_at_drop,
+            "target_index": int(target),
+            "pick_done": bool(self.pick_done),
+            "physics_unstable": bool(self.physics_unstable),
+        }
+
+    def render(self):
+        return self.sim.render("top") if self.sim is not None else np.zeros((*self.camera_size, 3), np.uint8)
+
+    def close(self):
+        if self.sim is not None:
+            self.sim.close()
+            self.sim = None
