@@ -44,7 +44,7 @@ import json
 import os
 import platform
 import shutil
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
 from multiprocessing import get_context
@@ -214,9 +214,17 @@ def _default_names(key: str, shape: tuple[int, ...]) -> list[str] | None:
 
 
 def _write_frames(
-    records: Iterable[EpisodeRecord], root: Path, options: WriteOptions, *, desc: str = "episodes", position: int = 0
+    records: Iterable[EpisodeRecord],
+    root: Path,
+    options: WriteOptions,
+    *,
+    desc: str = "episodes",
+    position: int = 0,
+    total: int | None = None,
 ) -> list[dict]:
     """Write the frames of ``records`` with lerobot's recorder; return their sidecar entries."""
+    if total is None and isinstance(records, Sized):
+        total = len(records)
     records = iter(records)
     first = next(records, None)
     if first is None:
@@ -234,7 +242,7 @@ def _write_frames(
         streaming_encoding=True,
     )
     entries = []
-    bar = tqdm(desc=desc, unit="ep", position=position)
+    bar = tqdm(desc=desc, total=total, unit="ep", position=position)
     try:
         for index, record in enumerate(itertools.chain([first], records)):
             _check_record(record, features, index)
@@ -314,7 +322,8 @@ def _shard_ranges(num_episodes: int, workers: int) -> list[range]:
 def _write_shard(make_records: RecordsFactory, indices: range, root: Path, options: WriteOptions, position: int) -> list[dict]:
     """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
     desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
-    return _write_frames(make_records(indices), root, options, desc=desc, position=position)
+    records = make_records(indices)
+    return _write_frames(records, root, options, desc=desc, position=position, total=len(indices))
 
 
 def _write_shards(

@@ -22,7 +22,7 @@ APPROACH_BACKOFF = 0.12  # m, pre-grasp distance behind the cup along the approa
 SAFE_HEIGHT = 0.24  # m, TCP height of the collision waypoints
 LIFT = 0.12  # m
 POUR_HEIGHT = 0.16  # m, TCP height over the bowl while pouring
-PUSH_HEIGHT = 0.035
+PUSH_HEIGHT = 0.05  # m, TCP (finger-pad centre) height; the fingertips reach 3.5 cm lower
 PUSH_DISTANCE = 0.16
 TOOL_SPEED = 0.35  # m/s for tool-linear moves
 # LP's pour angles: 110 deg = "a little", 180 deg = "all" (facts §1.6, `amount`).
@@ -31,6 +31,17 @@ POUR_THROW = 0.05  # m, measured mean sideways flight of the poured balls
 POUR_HOLD = {"little": 2, "all": 14}  # control steps held at the pour angle
 HOME_TCP = np.array([-0.3, -0.3, 0.32])
 HOME_SEED = np.array([-2.36, -0.3, 1.9, 0.0, 1.57, 0.0])
+# A top-down configuration (tool pointing at the table) found once by multi-start IK for a TCP at
+# (-0.45, -0.45, 0.24); plan_push seeds from it after turning the base towards the target.
+TOP_DOWN_SEED = np.array([-2.529, 0.344, 1.359, -0.133, -1.571, 0.613])
+TOP_DOWN_AZIMUTH = np.arctan2(-0.45, -0.45)
+
+
+def turned_towards(q: np.ndarray, azimuth_of_q: float, pos: np.ndarray) -> np.ndarray:
+    """``q`` with the base pan turned so that the TCP's azimuth moves to that of ``pos``."""
+    out = q.copy()
+    out[0] += np.angle(np.exp(1j * (np.arctan2(pos[1], pos[0]) - azimuth_of_q)))
+    return out
 
 
 def min_jerk(n: int) -> np.ndarray:
@@ -225,23 +236,27 @@ def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -
 
 def push_path(obj_xy: np.ndarray, obj_radius: float) -> tuple[np.ndarray, np.ndarray]:
     """TCP start (left of the object, -x) and end of a push to the right (+x, image right)."""
-    start = np.array([obj_xy[0] - obj_radius - 0.06, obj_xy[1], PUSH_HEIGHT])
+    start = np.array([obj_xy[0] - obj_radius - 0.05, obj_xy[1], PUSH_HEIGHT])
     return start, start + [PUSH_DISTANCE + obj_radius + 0.03, 0.0, 0.0]
 
 
 def push_reachable(obj_xy: np.ndarray, obj_radius: float) -> bool:
-    """Whether the whole push stays in the arm's comfortable reach (0.35 .. 0.9 m from the base)."""
-    return all(0.35 <= np.hypot(*p[:2]) <= 0.9 for p in push_path(obj_xy, obj_radius))
+    """Whether the whole push stays in the arm's comfortable top-down reach (0.35 .. 0.82 m from the base)."""
+    return all(0.35 <= np.hypot(*p[:2]) <= 0.82 for p in push_path(obj_xy, obj_radius))
 
 
 def plan_push(q: np.ndarray, gripper: float, obj_xy: np.ndarray, obj_radius: float) -> PlanBuilder:
-    """Closed gripper to the object's left (-x), push it right (+x) by PUSH_DISTANCE, back off."""
+    """Closed gripper to the object's left (-x), push it right (+x) by PUSH_DISTANCE, back off.
+
+    The tool points down with the closed fingers side by side across the push, a narrow paddle.
+    """
     ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="push")
-    rot = tool_rotation(obj_xy)
+    rot = tool_rotation(np.array([1.0, 0.0]), down=True)
     start, end = push_path(obj_xy, obj_radius)
     plan.grip("close", 1.0, n=6)
     _rise_to_safe_height(plan)
-    above = ik.solve(start + [0, 0, SAFE_HEIGHT - PUSH_HEIGHT], rot, plan.q)
+    above_pos = start + [0, 0, SAFE_HEIGHT - PUSH_HEIGHT]
+    above = ik.solve(above_pos, rot, turned_towards(TOP_DOWN_SEED, TOP_DOWN_AZIMUTH, above_pos))
     plan.joint_move("approach", above)
     plan.tool_move("approach", start, rot)
     plan.tool_move("push", end, rot)

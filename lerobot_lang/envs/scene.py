@@ -46,7 +46,9 @@ _TOUCHES = {
 
 
 def _layer(bit: int) -> str:
-    return f'contype="{bit}" conaffinity="{_TOUCHES[bit]}"'
+    # Object bases slide rather than tip when pushed (friction 0.5 against the table's 1.0).
+    friction = ' friction="0.5 0.005 0.0001"' if bit == _BASE else ""
+    return f'contype="{bit}" conaffinity="{_TOUCHES[bit]}"{friction}'
 
 
 NO_COLLISION = 'contype="0" conaffinity="0"'

@@ -1,0 +1,193 @@
+"""Scripted-expert demos of the lang_tabletop env as a LeRobot dataset (``lerobot-lang build sim``).
+
+Only successful demos are kept. Episode ``i`` draws expert seeds ``expert_seed(seed, i, 0)``,
+``expert_seed(seed, i, 1)``, ... until the expert succeeds, so an episode depends only on
+``(seed, i)``: the dataset is the same for any ``workers``. Each shard of ``n`` episodes may spend
+``ATTEMPTS_PER_EPISODE * n`` expert rollouts before the build gives up. Each episode's expert seed
+and attempt count are kept in its ``info`` (``meta/lerobot_lang/episodes.jsonl``).
+"""
+
+from __future__ import annotations
+
+import functools
+import itertools
+import os
+import shlex
+import time
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lang.envs.episode import EpisodeRecord
+from lerobot_lang.envs.protocols import Protocol
+
+try:
+    from lerobot_lang.envs import ENV_FPS, TASKS
+except ImportError:  # lerobot_lang.envs exports these once the env lands; same values
+    TASKS = ("pick", "pour", "pick_pour", "push")
+    ENV_FPS = 20
+
+ATTEMPTS_PER_EPISODE = 5
+CAMERA_SIDE_RANGE = (16, 1024)
+EpisodeSource = Callable[..., EpisodeRecord]
+"""``source(task, seed, camera_size=(h, w), protocol=Protocol) -> EpisodeRecord``, like ``collect_episode``."""
+
+
+class BuildInputError(ValueError):
+    """A builder argument is invalid; nothing has been written."""
+
+
+class ExpertGaveUp(RuntimeError):
+    """The expert failed too often to produce the requested number of demos."""
+
+
+@dataclass(frozen=True)
+class BuildReport:
+    """What a sim build produced."""
+
+    out: Path
+    task: str
+    episodes: int
+    frames: int
+    attempts: int
+    seconds: float
+
+    @property
+    def success_rate(self) -> float:
+        """Successful expert demos per expert rollout."""
+        return self.episodes / self.attempts
+
+    def summary(self) -> str:
+        return (
+            f"wrote {self.episodes} {self.task!r} episodes ({self.frames} frames) to {self.out} in "
+            f"{self.seconds:.1f}s; expert success rate {self.success_rate:.0%} ({self.episodes}/{self.attempts})"
+        )
+
+
+def build_sim(
+    task: str,
+    episodes: int,
+    seed: int,
+    out: Path,
+    workers: int = 1,
+    camera_size: tuple[int, int] = (128, 128),
+    protocol: Protocol = Protocol(),
+    overwrite: bool = False,
+    episode_source: EpisodeSource | None = None,
+    repo_id: str | None = None,
+) -> BuildReport:
+    """Write ``episodes`` successful expert demos of ``task`` to the LeRobot dataset ``out``.
+
+    ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.expert.collect_episode``;
+    with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
+    :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
+    """
+    _check_sim_args(task, episodes, seed, workers, camera_size, protocol)
+    from dataset_builders.writer import check_output_dir, read_episode_entries, write_sharded  # imports torch: slow
+
+    out = check_output_dir(out, overwrite)
+    started = time.monotonic()
+    make_records = functools.partial(
+        successful_demos, task=task, seed=seed, camera_size=tuple(camera_size), protocol=protocol, source=episode_source
+    )
+    write_sharded(
+        make_records,
+        episodes,
+        out,
+        workers=workers,
+        repo_id=repo_id or f"local/{out.name}",
+        fps=ENV_FPS,
+        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol),
+        overwrite=overwrite,
+        build_info={
+            "builder": "sim",
+            "task": task,
+            "seed": seed,
+            "workers": workers,
+            "camera_size": list(camera_size),
+            "protocol": protocol.to_dict(),
+            "protocols": protocol.names,
+        },
+    )
+    entries = read_episode_entries(out)
+    return BuildReport(
+        out=out,
+        task=task,
+        episodes=len(entries),
+        frames=sum(entry["length"] for entry in entries),
+        attempts=sum(entry["info"]["expert_attempts"] for entry in entries),
+        seconds=time.monotonic() - started,
+    )
+
+
+def expert_seed(seed: int, episode_index: int, attempt: int) -> int:
+    """The expert seed of one attempt at one episode: a 32-bit hash of the three numbers."""
+    return int(np.random.SeedSequence([seed, episode_index, attempt]).generate_state(1)[0])
+
+
+def successful_demos(
+    indices: Sequence[int],
+    *,
+    task: str,
+    seed: int,
+    camera_size: tuple[int, int],
+    protocol: Protocol,
+    source: EpisodeSource | None = None,
+) -> Iterator[EpisodeRecord]:
+    """Yield one successful expert demo per episode index, re-drawing failed ones."""
+    source = source or _scripted_expert()
+    budget = ATTEMPTS_PER_EPISODE * len(indices)
+    attempts = 0
+    for index in indices:
+        for attempt in itertools.count():
+            if attempts == budget:
+                raise ExpertGaveUp(
+                    f"the {task!r} expert failed too often: {budget} rollouts gave only {index - indices[0]} "
+                    f"successful demos for episodes {indices[0]}..{indices[-1]} (seed {seed}, protocol {protocol.names})"
+                )
+            attempts += 1
+            episode_seed = expert_seed(seed, index, attempt)
+            record = source(task, episode_seed, camera_size=camera_size, protocol=protocol)
+            if record.success:
+                record.info = {**record.info, "expert_seed": episode_seed, "expert_attempts": attempt + 1}
+                yield record
+                break
+
+
+def sim_command(
+    task: str, episodes: int, seed: int, out: Path, workers: int, camera_size: tuple[int, int], protocol: Protocol
+) -> str:
+    """The ``lerobot-lang build sim`` command line that makes this build."""
+    argv = ["lerobot-lang", "build", "sim", "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
+    argv += ["--out", str(out), "--workers", str(workers), "--camera-size", "{}x{}".format(*camera_size)]
+    for name in protocol.names:
+        argv += ["--protocol", name]
+    return shlex.join(argv)
+
+
+def _scripted_expert() -> EpisodeSource:
+    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede the mujoco import
+    from lerobot_lang.envs.expert import collect_episode
+
+    return collect_episode
+
+
+def _check_sim_args(
+    task: str, episodes: int, seed: int, workers: int, camera_size: Sequence[int], protocol: Protocol
+) -> None:
+    if task not in TASKS:
+        raise BuildInputError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
+    for name, value, low in (("episodes", episodes, 1), ("seed", seed, 0), ("workers", workers, 1)):
+        if not _is_int(value) or value < low:
+            raise BuildInputError(f"{name} must be an integer >= {low}, got {value!r}")
+    low, high = CAMERA_SIDE_RANGE
+    if not isinstance(camera_size, Sequence) or len(camera_size) != 2 or not all(_is_int(n) and low <= n <= high and n % 2 == 0 for n in camera_size):
+        raise BuildInputError(f"camera_size must be (height, width), even integers in {low}..{high}, got {camera_size!r}")
+    if not isinstance(protocol, Protocol):
+        raise BuildInputError(f"protocol must be a Protocol, got {type(protocol).__name__}")
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)

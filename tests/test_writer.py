@@ -1,0 +1,174 @@
+"""The shared dataset writer: round trip through LeRobotDataset, determinism, lerobot tools, shards."""
+
+from __future__ import annotations
+
+import functools
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import fake_records
+from lerobot.datasets.language_render import active_at
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from dataset_builders.writer import (
+    OBJECT_FIELDS,
+    STATE_NAMES,
+    read_build_info,
+    read_episode_entries,
+    write_dataset,
+    write_sharded,
+)
+
+FPS = 20
+REPO_ID = "local/x"
+BIN = Path(sys.executable).parent
+
+
+def build(out: Path, records, **kwargs) -> Path:
+    return write_dataset(records, out, repo_id=REPO_ID, fps=FPS, build_command="pytest build", **kwargs)
+
+
+def data_files(root: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(root)): p.read_bytes() for p in sorted((root / "data").rglob("*.parquet"))}
+
+
+def leftovers(parent: Path) -> list[str]:
+    return sorted(p.name for p in parent.iterdir() if ".partial-" in p.name)
+
+
+@pytest.fixture(scope="module")
+def records():
+    """Three fake episodes; episode 0 has an interjection."""
+    return list(fake_records(range(3), interjection_every=3))
+
+
+@pytest.fixture(scope="module")
+def dataset_root(records, tmp_path_factory) -> Path:
+    return build(tmp_path_factory.mktemp("round_trip") / "ds", records)
+
+
+def test_round_trip_features_and_frames(records, dataset_root):
+    ds = LeRobotDataset(REPO_ID, root=dataset_root, video_backend="pyav")
+    assert ds.num_episodes == 3 and len(ds) == sum(r.length for r in records)
+    features = ds.meta.features
+    assert features["observation.state"] == {"dtype": "float32", "shape": (7,), "names": STATE_NAMES}
+    assert features["action"] == {"dtype": "float32", "shape": (7,), "names": STATE_NAMES}
+    assert features["observation.objects"] == {"dtype": "float32", "shape": (6, 5), "names": OBJECT_FIELDS}
+    assert features["observation.images.top"]["dtype"] == "video"
+    assert features["observation.images.top"]["shape"] == (16, 16, 3)
+    assert ds.meta.robot_type == "ur5_lang_tabletop" and ds.meta.has_language_columns
+
+    second = records[1]
+    item = ds[records[0].length + 4]  # frame 4 of episode 1
+    assert item["episode_index"] == 1 and item["task"] == second.task
+    np.testing.assert_array_equal(item["observation.state"].numpy(), second.frames["observation.state"][4])
+    np.testing.assert_array_equal(item["observation.objects"].numpy(), second.frames["observation.objects"][4])
+    assert item["observation.images.top"].shape == (3, 16, 16)
+
+
+def test_round_trip_language_columns(records, dataset_root):
+    ds = LeRobotDataset(REPO_ID, root=dataset_root, video_backend="pyav")
+    first = records[0]
+    persistent = ds[0]["language_persistent"]
+    task_aug = [row["content"] for row in persistent if row["style"] == "task_aug"]
+    assert task_aug == [first.task, *first.task_aug] and len(task_aug) >= 5
+    assert all(row["role"] == "user" for row in persistent if row["style"] == "task_aug")
+    subtasks = [(row["content"], row["timestamp"]) for row in persistent if row["style"] == "subtask"]
+    assert subtasks == [(s.text, pytest.approx(s.start / FPS)) for s in first.subtasks]
+    later = first.subtasks[1].start
+    assert active_at(later / FPS, persistent=persistent, style="subtask")["content"] == first.subtasks[1].text
+
+    (interjection,) = first.interjections
+    fired = ds[interjection.frame]["language_events"]
+    assert [(r["style"], r["role"], r["content"]) for r in fired][-1] == ("interjection", "user", interjection.text)
+    assert any(r["style"] is None and r["tool_calls"] for r in fired)  # the paired "say" speech atom
+    assert ds[interjection.frame + 1]["language_events"] == []
+    assert ds[first.length]["language_events"] == []  # episode 1 has no interjection
+
+
+def test_task_spec_sidecar(records, dataset_root):
+    entries = read_episode_entries(dataset_root)
+    assert [e["episode_index"] for e in entries] == [0, 1, 2]
+    for entry, record in zip(entries, records, strict=True):
+        assert (entry["spec"], entry["task"], entry["success"]) == (record.spec, record.task, record.success)
+        assert entry["length"] == record.length and entry["info"] == record.info
+    build_info = read_build_info(dataset_root)
+    assert build_info["command"] == "pytest build" and build_info["total_episodes"] == 3
+    assert build_info["versions"]["lerobot"].startswith("0.6")
+
+
+def test_same_records_give_identical_parquet(records, dataset_root, tmp_path):
+    again = build(tmp_path / "again", records)
+    assert data_files(again) == data_files(dataset_root)
+    assert read_episode_entries(again) == read_episode_entries(dataset_root)
+
+
+def test_lerobot_cli_tools_read_the_output(dataset_root, tmp_path):
+    info = subprocess.run(
+        [BIN / "lerobot-edit-dataset", "--repo_id", REPO_ID, "--root", dataset_root, "--operation.type", "info"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert info.returncode == 0, info.stderr[-2000:]
+    viz = subprocess.run(
+        [BIN / "lerobot-dataset-viz", "--repo-id", REPO_ID, "--root", dataset_root, "--episode-index", "0"]
+        + ["--save", "1", "--output-dir", tmp_path, "--num-workers", "0"],
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
+    assert viz.returncode == 0, viz.stderr[-2000:]
+    assert list(tmp_path.glob("*.rrd"))
+
+
+def test_sharded_build_merges_all_episodes(tmp_path):
+    make_records = functools.partial(fake_records, interjection_every=2)
+    out = write_sharded(
+        make_records, 5, tmp_path / "sharded", workers=2, repo_id=REPO_ID, fps=FPS, build_command="pytest shards"
+    )
+    expected = list(make_records(range(5)))
+    ds = LeRobotDataset(REPO_ID, root=out, video_backend="pyav")
+    assert ds.num_episodes == 5 and len(ds) == sum(r.length for r in expected)
+    entries = read_episode_entries(out)
+    assert [e["episode_index"] for e in entries] == list(range(5))
+    assert [e["spec"] for e in entries] == [r.spec for r in expected]
+    start = sum(r.length for r in expected[:4])  # first frame of episode 4, written by the second shard
+    item = ds[start]
+    assert item["episode_index"] == 4 and item["task"] == expected[4].task
+    np.testing.assert_array_equal(item["action"].numpy(), expected[4].frames["action"][0])
+    assert [r["content"] for r in item["language_persistent"] if r["style"] == "task_aug"][1:] == expected[4].task_aug
+    fired = ds[start + expected[4].interjections[0].frame]["language_events"]
+    assert any(r["style"] == "interjection" for r in fired)
+    assert leftovers(tmp_path) == []
+
+
+def test_existing_output_needs_overwrite(records, tmp_path):
+    out = build(tmp_path / "ds", records[:1])
+    with pytest.raises(FileExistsError, match=str(out)):
+        build(out, records[1:])
+    build(out, records[1:], overwrite=True)
+    assert [e["task"] for e in read_episode_entries(out)] == [r.task for r in records[1:]]
+    assert leftovers(tmp_path) == []
+
+
+def test_failed_build_leaves_nothing(records, tmp_path):
+    def broken_records():
+        yield records[0]
+        raise RuntimeError("source broke")
+
+    with pytest.raises(RuntimeError, match="source broke"):
+        build(tmp_path / "ds", broken_records())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["env"]
+
+
+def test_bad_record_is_named(records, tmp_path):
+    bad = fake_records([7])
+    record = next(bad)
+    record.frames["action"] = record.frames["action"].astype(np.float64)
+    with pytest.raises(ValueError, match=r"episode 1 .*action is float64"):
+        build(tmp_path / "ds", [records[0], record])
+    assert not (tmp_path / "ds").exists()
