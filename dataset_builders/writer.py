@@ -51,6 +51,8 @@ from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
 from lerobot.annotations.steerable_pipeline.executor import Executor
 from lerobot.annotations.steerable_pipeline.reader import iter_episodes
 from lerobot.annotations.steerable_pipeline.staging import EpisodeStaging
@@ -58,6 +60,7 @@ from lerobot.annotations.steerable_pipeline.validator import StagingValidator
 from lerobot.annotations.steerable_pipeline.writer import LanguageColumnsWriter, speech_atom
 from lerobot.configs.video import RGBEncoderConfig
 from lerobot.datasets.aggregate import aggregate_datasets
+from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
@@ -256,7 +259,28 @@ def _write_frames(
     finally:
         bar.close()
         dataset.finalize()
+    _store_nd_arrays_as_lists(root)
     return entries
+
+
+def _store_nd_arrays_as_lists(root: Path) -> None:
+    """Rewrite >=2-D frame features (``datasets``' ArrayND extension columns) as plain nested lists.
+
+    lerobot 0.6.1's ``aggregate_datasets`` (also behind ``lerobot-edit-dataset merge``) passes data
+    through pandas, and the ArrayND pandas dtype cannot go back to Arrow ("Did not pass numpy.dtype
+    object"), so a dataset with ``observation.objects`` (6,5) could never be merged. Nested lists hold
+    the same values, and ``LeRobotDataset`` casts them back to ``Array2D`` when it loads.
+    """
+    for path in sorted((root / "data").rglob("*.parquet")):
+        table = pq.read_table(path)
+        columns = [_storage_column(column) for column in table.columns]
+        write_table_one_row_group_per_episode(pa.Table.from_arrays(columns, names=table.column_names), path)
+
+
+def _storage_column(column: pa.ChunkedArray) -> pa.ChunkedArray:
+    if not isinstance(column.type, pa.ExtensionType):
+        return column
+    return pa.chunked_array([chunk.storage for chunk in column.chunks], type=column.type.storage_type)
 
 
 def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
@@ -333,8 +357,10 @@ def _write_shards(
     ranges = _shard_ranges(num_episodes, workers)
     roots = [shards_dir / f"shard-{k:03d}" for k in range(len(ranges))]
     shards_dir.mkdir(parents=True)
+    spawn = get_context("spawn")  # no forked copies of torch/EGL state
+    tqdm.set_lock(spawn.RLock())  # one lock shared by all shard progress bars
     pool = ProcessPoolExecutor(
-        max_workers=len(ranges), mp_context=get_context("spawn"), initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),)
+        max_workers=len(ranges), mp_context=spawn, initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),)
     )
     with pool:
         jobs = [pool.submit(_write_shard, make_records, r, root, options, k) for k, (r, root) in enumerate(zip(ranges, roots))]

@@ -106,23 +106,41 @@ def test_same_records_give_identical_parquet(records, dataset_root, tmp_path):
     assert read_episode_entries(again) == read_episode_entries(dataset_root)
 
 
-def test_lerobot_cli_tools_read_the_output(dataset_root, tmp_path):
-    info = subprocess.run(
-        [BIN / "lerobot-edit-dataset", "--repo_id", REPO_ID, "--root", dataset_root, "--operation.type", "info"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+def run_tool(name: str, *args) -> subprocess.CompletedProcess:
+    return subprocess.run([BIN / name, *map(str, args)], capture_output=True, text=True, timeout=120)
+
+
+def viz_args(repo_id: str, root: Path, output_dir: Path) -> list:
+    return ["--repo-id", repo_id, "--root", root, "--episode-index", 0, "--save", 1, "--output-dir", output_dir]
+
+
+def test_lerobot_edit_dataset_info_reads_the_output(dataset_root):
+    info = run_tool("lerobot-edit-dataset", "--repo_id", REPO_ID, "--root", dataset_root, "--operation.type", "info")
     assert info.returncode == 0, info.stderr[-2000:]
-    viz = subprocess.run(
-        [BIN / "lerobot-dataset-viz", "--repo-id", REPO_ID, "--root", dataset_root, "--episode-index", "0"]
-        + ["--save", "1", "--output-dir", tmp_path, "--num-workers", "0"],
-        capture_output=True,
-        text=True,
-        timeout=120,
-    )
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="lerobot 0.6.1's lerobot-dataset-viz batches with torch's default_collate, which cannot collate "
+    "the language columns (None fields, ragged event lists): it fails on any language-annotated dataset",
+)
+def test_lerobot_dataset_viz_with_language_columns(dataset_root, tmp_path):
+    viz = run_tool("lerobot-dataset-viz", *viz_args(REPO_ID, dataset_root, tmp_path), "--num-workers", 0)
     assert viz.returncode == 0, viz.stderr[-2000:]
-    assert list(tmp_path.glob("*.rrd"))
+
+
+def test_lerobot_dataset_viz_after_removing_language_columns(dataset_root, tmp_path):
+    """The stock-tools workaround: a copy without the language columns visualises fine."""
+    copy = tmp_path / "no_language"
+    removed = run_tool(
+        "lerobot-edit-dataset", "--repo_id", REPO_ID, "--root", dataset_root, "--new_repo_id", "local/y",
+        "--new_root", copy, "--operation.type", "remove_feature",
+        "--operation.feature_names", "['language_persistent', 'language_events']",
+    )  # fmt: skip
+    assert removed.returncode == 0, removed.stderr[-2000:]
+    viz = run_tool("lerobot-dataset-viz", *viz_args("local/y", copy, tmp_path / "rrd"), "--num-workers", 0)
+    assert viz.returncode == 0, viz.stderr[-2000:]
+    assert list((tmp_path / "rrd").glob("*.rrd"))
 
 
 def test_sharded_build_merges_all_episodes(tmp_path):
@@ -162,7 +180,7 @@ def test_failed_build_leaves_nothing(records, tmp_path):
 
     with pytest.raises(RuntimeError, match="source broke"):
         build(tmp_path / "ds", broken_records())
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["env"]
+    assert [p.name for p in tmp_path.iterdir() if p.name != "env"] == []
 
 
 def test_bad_record_is_named(records, tmp_path):

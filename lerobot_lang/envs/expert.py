@@ -289,8 +289,8 @@ class ExpertController:
 
     def _target_xy(self, phase: str) -> np.ndarray:
         env = self.env
-        k = {"pick": env.cup_index, "push": env.spec.target_index,
-             "pour": env.spec.bowl_index if env.task == "pick_pour" else env.spec.target_index}[phase]
+        k = {"pick": env.cup_index, "push": env.task_spec.target_index,
+             "pour": env.task_spec.bowl_index if env.task == "pick_pour" else env.task_spec.target_index}[phase]
         return env.sim.object_pos(k)[:2]
 
     def _plan_phase(self, phase: str) -> None:
@@ -298,20 +298,22 @@ class ExpertController:
         if phase == "pick":
             plan = plan_pick(self.q, self.gripper, xy)
         elif phase == "pour":
-            plan = plan_pour(self.q, self.gripper, xy, self.env.spec.amount)
+            plan = plan_pour(self.q, self.gripper, xy, self.env.task_spec.amount)
         else:
-            obj = self.env.scene[self.env.spec.target_index]
+            obj = self.env.scene[self.env.task_spec.target_index]
             radius = sc.CUP_RADIUS if obj.kind == "cup" else sc.BOWL_RADIUS[obj.size]
             plan = plan_push(self.q, self.gripper, xy, radius)
-        self.current, self.planned_xy, self.planned_spec = phase, xy.copy(), self.env.spec
+        self.current, self.planned_xy, self.planned_spec = phase, xy.copy(), self.env.task_spec
         self.queue = plan.actions()
         self.primitive = self.queue[0][1] if self.queue else "idle"
 
     def _phase_to_replan(self) -> str | None:
         env = self.env
         moved = np.linalg.norm(self._target_xy(self.current) - self.planned_xy) > REPLAN_DISTANCE
-        if env.spec is not self.planned_spec:
+        if env.task_spec is not self.planned_spec:
             return self.current
+        if self.current == "pick" and self.primitive == "lift" and env.sim.held is None:
+            return "pick"  # knocked out while lifting
         if self.current == "pour" and env.sim.held is None:
             self.todo.insert(0, "pour")  # the cup was knocked out of the gripper: pick it again, then pour
             return "pick"

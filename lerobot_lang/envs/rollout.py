@@ -19,7 +19,7 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
     env = LangTabletopEnv(task, camera_size=camera_size, cameras=cameras, protocol=protocol, terminate_on_success=False)
     try:
         obs, info = env.reset(seed=seed)
-        first_spec, first_sentence = env.spec, env.task_description
+        first_spec, first_sentence = env.task_spec, env.task_description
         frames = {"observation.state": [], "action": [], "observation.objects": []}
         frames.update({f"observation.images.{c}": [] for c in cameras})
         phases: list[str] = []
@@ -76,12 +76,12 @@ def _subtasks(phases: list[str], sentences: list[str]) -> list[Subtask]:
 
 def _spec_dict(env: LangTabletopEnv, first_spec) -> dict:
     spec = first_spec.to_dict()
-    spec["cup_index"] = int(env.cup_index) if env.spec is first_spec else None
+    spec["cup_index"] = int(env.cup_index) if env.task_spec is first_spec else None
     spec["scene"] = [o.to_dict() | {"xy": [round(float(v), 4) for v in env.start_xy[k]]}
                      for k, o in enumerate(env.scene)]
     spec["protocol"] = env.protocol.to_dict()
-    if env.spec is not first_spec:
-        spec["final"] = env.spec.to_dict()
+    if env.task_spec is not first_spec:
+        spec["final"] = env.task_spec.to_dict()
     return spec
 
 

@@ -136,9 +136,10 @@ class TabletopSim:
     def object_up(self, k: int) -> np.ndarray:
         return self.data.xmat[self.obj_bodies[k]].reshape(3, 3)[:, 2].copy()
 
-    def closest_object(self, exclude: int | None = None) -> int:
-        """Index of the object closest to the TCP in the table plane (LP's 'closest object'), held cup excluded."""
-        d = [np.inf if k == exclude else np.linalg.norm(self.object_pos(k)[:2] - self.tcp()[:2])
+    def closest_object(self, exclude: int | None = None, point: np.ndarray | None = None) -> int:
+        """Index of the object closest to ``point`` (default: the TCP) in the table plane; ``exclude`` skipped."""
+        xy = (self.tcp() if point is None else np.asarray(point))[:2]
+        d = [np.inf if k == exclude else np.linalg.norm(self.object_pos(k)[:2] - xy)
              for k in range(len(self.obj_bodies))]
         return int(np.argmin(d))
 

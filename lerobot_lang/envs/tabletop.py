@@ -50,7 +50,7 @@ class LangTabletopEnv(gym.Env):
         self.action_space = spaces.Box(JOINT_LIMITS[:, 0].astype(np.float32), JOINT_LIMITS[:, 1].astype(np.float32), dtype=np.float32)
         self.sim: TabletopSim | None = None
         self.task_description = ""
-        self.spec = None
+        self.task_spec = None
 
     # ------------------------------------------------------------------------------ episode setup
     def reset(self, *, seed: int | None = None, options: dict | None = None):
@@ -67,11 +67,11 @@ class LangTabletopEnv(gym.Env):
                 break
         self.sim = TabletopSim(layout, self.camera_size, self.cameras)
         self.scene = layout.specs
-        self.spec = make_spec(self.task, self.scene, rng, target_index=int(rng.choice(candidates)))
-        self.task_description = generate_sentence(self.spec, self.scene, rng, self.protocol.vocabulary)
+        self.task_spec = make_spec(self.task, self.scene, rng, target_index=int(rng.choice(candidates)))
+        self.task_description = generate_sentence(self.task_spec, self.scene, rng, self.protocol.vocabulary)
         self.home = home_joints()
         self.sim.set_arm(self.home)
-        self.cup_index = self.spec.target_index if self.task in ("pick", "pick_pour") else int(rng.choice(self.sim.cup_indices))
+        self.cup_index = self.task_spec.target_index if self.task in ("pick", "pick_pour") else int(rng.choice(self.sim.cup_indices))
         self.t = 0
         self.events: list[tuple[int, str]] = []
         self.interjections: list[tuple[int, str]] = []
@@ -157,17 +157,24 @@ class LangTabletopEnv(gym.Env):
         k = self._current_target()
         if self.sim.held == k:
             return
+        self._teleport(k, self._free_spot(k))
+
+    def _free_spot(self, k: int) -> np.ndarray:
+        """A new place for object k under LP's distance rules (for push: one the push can reach)."""
+        from lerobot_lang.envs.expert import push_reachable
+
         others = [self.sim.object_pos(j)[:2] for j in range(len(self.scene)) if j != k]
-        new_xy = sc.sample_positions(self.np_random, 1, taken=others)[0]
-        self._teleport(k, new_xy)
+        for _ in range(200):
+            xy = sc.sample_positions(self.np_random, 1, taken=others)[0]
+            if self.task != "push" or push_reachable(xy, sc.footprint_radius(self.scene[k])):
+                return xy
+        return self.sim.object_pos(k)[:2]
 
     def _event_knock(self) -> None:
         """Disturbance: the held cup is knocked out of the gripper and lands upright near its start."""
         k = self.cup_index
         self.sim.release()
-        others = [self.sim.object_pos(j)[:2] for j in range(len(self.scene)) if j != k]
-        new_xy = sc.sample_positions(self.np_random, 1, taken=others)[0]
-        self._teleport(k, new_xy)
+        self._teleport(k, self._free_spot(k))
 
     def _teleport(self, k: int, xy: np.ndarray) -> None:
         """Move object k (and, for a cup, its balls) upright to ``xy`` on the table."""
@@ -184,29 +191,30 @@ class LangTabletopEnv(gym.Env):
             d.qpos[badr:badr + 3] += shift
         d.qvel[:] = 0.0
         mujoco.mj_forward(m, d)
+        self.start_xy[k] = np.asarray(xy, dtype=np.float64).copy()
 
     def _event_interjection(self) -> None:
         """The command changes mid-episode to another object of the same role."""
         role = "bowl_index" if self.task == "pick_pour" and self.pick_done else "target_index"
-        current = getattr(self.spec, role)
+        current = getattr(self.task_spec, role)
         if self.task == "push":
             options = [j for j in self._candidates(self.sim.layout) if j != current]
         else:
             options = [j for j, o in enumerate(self.scene) if o.kind == self.scene[current].kind and j != current]
         if not options:
             return
-        kwargs = dict(target_index=self.spec.target_index, bowl_index=self.spec.bowl_index, amount=self.spec.amount)
+        kwargs = dict(target_index=self.task_spec.target_index, bowl_index=self.task_spec.bowl_index, amount=self.task_spec.amount)
         kwargs[role] = int(self.np_random.choice(options))
-        self.spec = make_spec(self.task, self.scene, self.np_random, **kwargs)
+        self.task_spec = make_spec(self.task, self.scene, self.np_random, **kwargs)
         if self.task in ("pick", "pick_pour"):
-            self.cup_index = self.spec.target_index
-        self.task_description = interjection_sentence(self.spec, self.scene, self.np_random, self.protocol.vocabulary)
+            self.cup_index = self.task_spec.target_index
+        self.task_description = interjection_sentence(self.task_spec, self.scene, self.np_random, self.protocol.vocabulary)
         self.interjections.append((self.t, self.task_description))
 
     def _current_target(self) -> int:
         if self.task == "pick_pour" and self.pick_done:
-            return self.spec.bowl_index
-        return self.spec.target_index
+            return self.task_spec.bowl_index
+        return self.task_spec.target_index
 
     def _update_latches(self) -> None:
         s = self.sim
@@ -215,8 +223,12 @@ class LangTabletopEnv(gym.Env):
         self._last_gripper = s.gripper
         if self.task in ("pick", "pick_pour") and not self.pick_done:
             self.pick_done = self._picked()
-        if self.closest_at_drop is None and (~s.balls_in_cups()).any():
-            self.closest_at_drop = s.closest_object(exclude=s.held)
+        out_of_cups = ~s.balls_in_cups()
+        if self.closest_at_drop is None and out_of_cups.any():
+            # LP takes the closest object at the first ball drop; we measure it from that first ball
+            # (the cup's mouth), as our pour holds the grasp point beside the bowl.
+            first_ball = s.ball_positions()[np.flatnonzero(out_of_cups)[0]]
+            self.closest_at_drop = s.closest_object(exclude=s.held, point=first_ball)
 
     # ------------------------------------------------------------------------------ success
     def _picked(self) -> bool:
@@ -226,18 +238,18 @@ class LangTabletopEnv(gym.Env):
 
     def _pour_stats(self) -> tuple[int, int]:
         """(balls dropped out of their cup, balls resting in the target bowl)."""
-        bowl = self.spec.bowl_index if self.task == "pick_pour" else self.spec.target_index
+        bowl = self.task_spec.bowl_index if self.task == "pick_pour" else self.task_spec.target_index
         dropped = int((~self.sim.balls_in_cups()).sum())
         return dropped, self.sim.balls_in_bowls().get(bowl, 0)
 
     def _poured(self) -> bool:
         # LP: > 50 % of the dropped balls in the target bowl, and the closest object at the first drop is it.
-        bowl = self.spec.bowl_index if self.task == "pick_pour" else self.spec.target_index
+        bowl = self.task_spec.bowl_index if self.task == "pick_pour" else self.task_spec.target_index
         dropped, inside = self._pour_stats()
         return dropped > 0 and inside > 0.5 * dropped and self.closest_at_drop == bowl
 
     def _pushed(self) -> bool:
-        k = self.spec.target_index
+        k = self.task_spec.target_index
         moved = self.sim.object_pos(k)[:2] - self.start_xy[k]
         return moved[0] >= PUSH_SUCCESS_DISTANCE and abs(moved[1]) < 0.06 and self.sim.object_up(k)[2] > 0.9
 

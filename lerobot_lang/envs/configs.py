@@ -1,0 +1,95 @@
+"""``--env.type=lang_tabletop`` for lerobot-train / lerobot-eval."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.envs.configs import EnvConfig
+from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
+
+from lerobot_lang.envs.protocols import Protocol
+
+GYM_ID = "lerobot_lang/LangTabletop-v0"
+OBS_OBJECTS = "observation.objects"
+
+
+@EnvConfig.register_subclass("lang_tabletop")
+@dataclass
+class LangTabletopEnvConfig(EnvConfig):
+    """MuJoCo tabletop with LanguagePolicies' cups and bowls and one sentence per episode.
+
+    Example: ``lerobot-eval --env.type=lang_tabletop --env.task=pick --env.clutter=2 ...``
+    """
+
+    task: str | None = "pick"
+    """pick | pour | pick_pour | push."""
+    fps: int = 20
+    """Control rate (Hz); the sim and the datasets run at 20 Hz."""
+    episode_length: int | None = None
+    """TimeLimit in control steps; None uses the task's default (200, or 360 for pick_pour)."""
+    observation_height: int = 128
+    """Camera image height (pixels)."""
+    observation_width: int = 128
+    """Camera image width (pixels)."""
+    front_camera: bool = False
+    """Also render the oblique ``front`` camera as ``observation.images.front``."""
+    clutter: int = 0
+    """Protocol: number of real 3D distractors (plate, box, ring, dumbbell)."""
+    disturbance: str | None = None
+    """Protocol: None, "move" (the target jumps mid-episode) or "knock" (the held cup is knocked out)."""
+    illumination: bool = False
+    """Protocol: random light colour and direction."""
+    vocabulary: str = "train"
+    """Protocol: "train" words or LP's "heldout" test words."""
+    interjection: bool = False
+    """Protocol: the command changes to another target mid-episode."""
+    terminate_on_success: bool = True
+    """End the episode at the first successful step."""
+    features: dict[str, PolicyFeature] = field(default_factory=dict)
+    features_map: dict[str, str] = field(default_factory=dict)
+
+    def __post_init__(self):
+        from lerobot_lang.envs.tabletop import TASKS
+
+        if self.task not in TASKS:
+            raise ValueError(f"--env.task must be one of {TASKS}, got {self.task!r}")
+        self.protocol  # validates the protocol fields
+        shape = (self.observation_height, self.observation_width, 3)
+        self.features = {
+            ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,)),
+            "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+            "objects": PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+            "pixels/top": PolicyFeature(type=FeatureType.VISUAL, shape=shape),
+        }
+        self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE, "objects": OBS_OBJECTS,
+                             "pixels/top": f"{OBS_IMAGES}.top"}
+        if self.front_camera:
+            self.features["pixels/front"] = PolicyFeature(type=FeatureType.VISUAL, shape=shape)
+            self.features_map["pixels/front"] = f"{OBS_IMAGES}.front"
+
+    @property
+    def protocol(self) -> Protocol:
+        return Protocol(clutter=self.clutter, disturbance=self.disturbance, illumination=self.illumination,
+                        vocabulary=self.vocabulary, interjection=self.interjection)
+
+    @property
+    def package_name(self) -> str:
+        return "lerobot_lang.envs"
+
+    @property
+    def gym_id(self) -> str:
+        return GYM_ID
+
+    @property
+    def gym_kwargs(self) -> dict:
+        from lerobot_lang.envs.tabletop import MAX_EPISODE_STEPS
+
+        return {
+            "task": self.task,
+            "camera_size": (self.observation_height, self.observation_width),
+            "cameras": ("top", "front") if self.front_camera else ("top",),
+            "protocol": self.protocol.to_dict(),
+            "terminate_on_success": self.terminate_on_success,
+            "max_episode_steps": self.episode_length or MAX_EPISODE_STEPS[self.task],
+        }

@@ -1,0 +1,155 @@
+"""lang_tabletop: registration, gymnasium contract, protocols, bad input, scripted expert."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+from lerobot_lang.envs import GYM_ID, TASKS, LangTabletopEnv, Protocol, parse_protocols
+from lerobot_lang.envs.expert import ExpertController
+from lerobot_lang.envs.rollout import collect_episode
+from lerobot_lang.envs.sim import PhysicsUnstable
+from lerobot_lang.language import parse_command
+from lerobot_lang.language.vocab import HELDOUT_WORDS
+
+
+def test_env_config_is_registered_after_plugin_discovery():
+    from lerobot.envs.configs import EnvConfig
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    assert "lang_tabletop" in EnvConfig.get_known_choices()
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_gymnasium_check_env(task):
+    env = gym.make(GYM_ID, task=task)
+    check_env(env.unwrapped, skip_render_check=False)
+    env.close()
+
+
+def test_lerobot_make_env_meets_eval_contract():
+    from lerobot.envs import make_env, make_env_config
+    from lerobot.envs.utils import preprocess_observation
+
+    cfg = make_env_config("lang_tabletop", task="pick", clutter=1)
+    vec = make_env(cfg, n_envs=2)["lang_tabletop"][0]
+    obs, _ = vec.reset(seed=[0, 1])
+    assert vec.call("_max_episode_steps")[0] == 200
+    assert all(isinstance(t, str) and t for t in vec.call("task_description"))
+    assert vec.call("render")[0].shape == (128, 128, 3)
+    batch = preprocess_observation(obs)
+    assert set(batch) == {"observation.images.top", "observation.state", "observation.objects"}
+    assert all(k in cfg.features_map for k in cfg.features)
+    vec.close()
+
+
+def test_sentence_names_the_target_and_objects_rows_are_lp_style():
+    env = LangTabletopEnv("pick")
+    obs, info = env.reset(seed=3)
+    parsed = parse_command(env.task_description, env.scene)
+    assert parsed.target_index == env.task_spec.target_index == info["target_index"]
+    rows = obs["objects"]
+    n = len(env.scene)
+    assert rows.shape == (6, 5) and set(rows[:n, 0].astype(int)) == {o.class_id for o in env.scene}
+    assert (rows[:n, 3] > rows[:n, 1]).all() and (rows[:n, 4] > rows[:n, 2]).all()  # ymax > ymin, xmax > xmin
+    assert (rows[n:] == 0).all()
+    env.close()
+
+
+def test_reset_is_deterministic_per_seed():
+    a, b = LangTabletopEnv("pick_pour"), LangTabletopEnv("pick_pour")
+    oa, _ = a.reset(seed=11)
+    ob, _ = b.reset(seed=11)
+    assert a.task_description == b.task_description
+    np.testing.assert_array_equal(oa["pixels"]["top"], ob["pixels"]["top"])
+    a.close(), b.close()
+
+
+def test_nan_action_is_rejected_and_out_of_range_is_clipped():
+    env = LangTabletopEnv("pick")
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="NaN"):
+        env.step(np.full(7, np.nan))
+    with pytest.raises(ValueError, match="7 values"):
+        env.step(np.zeros(3))
+    obs, *_ = env.step(np.array([100.0, 0, 0, 0, 0, 0, 5.0]))
+    assert obs["agent_pos"][6] <= 1.0
+    env.close()
+
+
+def test_physics_blow_up_is_reported_and_reset_recovers(monkeypatch):
+    env = LangTabletopEnv("pick")
+    env.reset(seed=0)
+
+    def explode(action):
+        raise PhysicsUnstable("test")
+
+    monkeypatch.setattr(env.sim, "step", explode)
+    _, _, terminated, _, info = env.step(np.zeros(7))
+    assert terminated and info["physics_unstable"]
+    obs, info = env.reset(seed=1)
+    assert not info["physics_unstable"] and np.isfinite(obs["agent_pos"]).all()
+    env.close()
+
+
+def test_protocol_parsing_and_errors():
+    p = parse_protocols(["clutter=3", "disturbance=knock", "illumination", "vocabulary=heldout", "interjection"])
+    assert p == Protocol(clutter=3, disturbance="knock", illumination=True, vocabulary="heldout", interjection=True)
+    for bad in (["shaking"], ["clutter=x"], ["disturbance=shake"], ["vocabulary=klingon"], ["illumination=2"]):
+        with pytest.raises(ValueError):
+            parse_protocols(bad)
+
+
+def test_clutter_illumination_and_heldout_protocols():
+    plain, env = LangTabletopEnv("pick"), LangTabletopEnv("pick", protocol=dict(clutter=3, illumination=True, vocabulary="heldout"))
+    o_plain, _ = plain.reset(seed=5)
+    obs, _ = env.reset(seed=5)
+    assert len(env.scene) == len(plain.scene) + 3
+    assert sum(o.kind not in ("cup", "bowl") for o in env.scene) == 3
+    assert not np.array_equal(env.sim.model.light_diffuse, plain.sim.model.light_diffuse)
+    words = set(env.task_description.split())
+    heldout = {w for w in HELDOUT_WORDS.values() if " " not in w}
+    assert words & heldout or "a bit" in env.task_description or " all " in f" {env.task_description} "
+    plain.close(), env.close()
+
+
+def test_interjection_changes_the_command_mid_episode_and_expert_follows():
+    rec = collect_episode("pick", seed=2, protocol=Protocol(interjection=True))
+    assert rec.success and len(rec.interjections) == 1
+    event = rec.interjections[0]
+    assert 0 < event.frame < rec.length
+    assert rec.spec["final"]["target_index"] != rec.spec["target_index"]
+
+
+@pytest.mark.parametrize("disturbance", ["move", "knock"])
+def test_expert_recovers_from_disturbance(disturbance):
+    rec = collect_episode("pick", seed=4, protocol=Protocol(disturbance=disturbance))
+    assert rec.success and rec.info["replans"] >= 1
+
+
+@pytest.mark.parametrize("task", TASKS)
+def test_expert_succeeds_with_smooth_joint_paths(task):
+    rec = collect_episode(task, seed=1)
+    assert rec.success, rec.info
+    joints = rec.frames["action"][:, :6]
+    assert np.abs(np.diff(joints, axis=0)).max() < 0.2  # rad per 50 ms step: no joint jumps
+    tracking = np.abs(rec.frames["observation.state"][1:, :6] - rec.frames["action"][:-1, :6]).max()
+    assert tracking < 0.1
+    assert len(rec.task_aug) >= 5 and rec.task not in rec.task_aug
+    assert rec.subtasks and rec.subtasks[0].start == 0 and rec.subtasks[-1].end == rec.length
+
+
+def test_pour_amounts_differ_and_land_in_the_bowl():
+    counts = {}
+    for amount in ("little", "all"):
+        env = LangTabletopEnv("pour", terminate_on_success=False)
+        env.reset(seed=0)
+        env.task_spec.amount = amount
+        expert = ExpertController(env)
+        while not expert.done:
+            *_, info = env.step(expert.act()[0])
+        counts[amount] = info["balls_dropped"]
+        assert info["is_success"] and info["balls_in_target"] > 0.5 * info["balls_dropped"]
+        env.close()
+    assert 0 < counts["little"] < counts["all"]
