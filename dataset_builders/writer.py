@@ -60,6 +60,7 @@ from lerobot.annotations.steerable_pipeline.validator import StagingValidator
 from lerobot.annotations.steerable_pipeline.writer import LanguageColumnsWriter, speech_atom
 from lerobot.configs.video import RGBEncoderConfig
 from lerobot.datasets.aggregate import aggregate_datasets
+from lerobot.datasets.feature_utils import get_hf_features_from_features
 from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
@@ -259,28 +260,7 @@ def _write_frames(
     finally:
         bar.close()
         dataset.finalize()
-    _store_nd_arrays_as_lists(root)
     return entries
-
-
-def _store_nd_arrays_as_lists(root: Path) -> None:
-    """Rewrite >=2-D frame features (``datasets``' ArrayND extension columns) as plain nested lists.
-
-    lerobot 0.6.1's ``aggregate_datasets`` (also behind ``lerobot-edit-dataset merge``) passes data
-    through pandas, and the ArrayND pandas dtype cannot go back to Arrow ("Did not pass numpy.dtype
-    object"), so a dataset with ``observation.objects`` (6,5) could never be merged. Nested lists hold
-    the same values, and ``LeRobotDataset`` casts them back to ``Array2D`` when it loads.
-    """
-    for path in sorted((root / "data").rglob("*.parquet")):
-        table = pq.read_table(path)
-        columns = [_storage_column(column) for column in table.columns]
-        write_table_one_row_group_per_episode(pa.Table.from_arrays(columns, names=table.column_names), path)
-
-
-def _storage_column(column: pa.ChunkedArray) -> pa.ChunkedArray:
-    if not isinstance(column.type, pa.ExtensionType):
-        return column
-    return pa.chunked_array([chunk.storage for chunk in column.chunks], type=column.type.storage_type)
 
 
 def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
@@ -343,11 +323,14 @@ def _shard_ranges(num_episodes: int, workers: int) -> list[range]:
     return [range(a, b) for a, b in itertools.pairwise(bounds) if b > a]
 
 
-def _write_shard(make_records: RecordsFactory, indices: range, root: Path, options: WriteOptions, position: int) -> list[dict]:
+def _write_shard(
+    make_records: RecordsFactory, indices: range, root: Path, options: WriteOptions, position: int
+) -> list[dict]:
     """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
     desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
-    records = make_records(indices)
-    return _write_frames(records, root, options, desc=desc, position=position, total=len(indices))
+    entries = _write_frames(make_records(indices), root, options, desc=desc, position=position, total=len(indices))
+    _rewrite_data_files(root, _without_extension_types)
+    return entries
 
 
 def _write_shards(
@@ -378,9 +361,37 @@ def _write_shards(
 
 
 def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
+    """Merge the shards with lerobot's ``aggregate_datasets``, then restore lerobot's frame schema.
+
+    ``aggregate_datasets`` passes data through pandas, where the pandas dtype of ``datasets``'
+    ArrayND extension columns (our ``observation.objects`` (6,5)) cannot go back to Arrow ("Did not
+    pass numpy.dtype object"). So shards store those columns as plain nested lists, and the merged
+    data is cast back to the schema ``LeRobotDataset.create`` writes: the data parquet of a sharded
+    build is byte-identical to the in-process build's.
+    """
     aggregate_datasets(
-        repo_ids=[f"{repo_id}-{root.name}" for root in shard_roots], aggr_repo_id=repo_id, roots=shard_roots, aggr_root=dataset
+        repo_ids=[f"{repo_id}-{root.name}" for root in shard_roots],
+        aggr_repo_id=repo_id,
+        roots=shard_roots,
+        aggr_root=dataset,
     )
+    schema = get_hf_features_from_features(_info_features(dataset)).arrow_schema
+    _rewrite_data_files(dataset, lambda table: table.cast(schema))
+
+
+def _without_extension_types(table: pa.Table) -> pa.Table:
+    columns = [
+        pa.chunked_array([chunk.storage for chunk in column.chunks], type=column.type.storage_type)
+        if isinstance(column.type, pa.ExtensionType)
+        else column
+        for column in table.columns
+    ]
+    return pa.Table.from_arrays(columns, names=table.column_names)
+
+
+def _rewrite_data_files(root: Path, transform: Callable[[pa.Table], pa.Table]) -> None:
+    for path in sorted((root / "data").rglob("*.parquet")):
+        write_table_one_row_group_per_episode(transform(pq.read_table(path)), path)
 
 
 # ---------------------------------------------------------------- language + sidecar

@@ -162,6 +162,7 @@ def test_sharded_build_merges_all_episodes(tmp_path):
     fired = ds[start + expected[4].interjections[0].frame]["language_events"]
     assert any(r["style"] == "interjection" for r in fired)
     assert leftovers(tmp_path) == []
+    assert data_files(build(tmp_path / "in_process", expected)) == data_files(out)
 
 
 def test_existing_output_needs_overwrite(records, tmp_path):

@@ -25,10 +25,13 @@ POUR_HEIGHT = 0.16  # m, TCP height over the bowl while pouring
 PUSH_HEIGHT = 0.05  # m, TCP (finger-pad centre) height; the fingertips reach 3.5 cm lower
 PUSH_DISTANCE = 0.16
 TOOL_SPEED = 0.35  # m/s for tool-linear moves
-# LP's pour angles: 110 deg = "a little", 180 deg = "all" (facts §1.6, `amount`).
-POUR_ANGLE = {"little": np.deg2rad(110), "all": np.deg2rad(180)}
+# LP pours 110 deg for "a little" and 180 deg for "all" (facts §1.6, `amount`); its sim spawned balls
+# while wrist-3 > 3 rad. Our balls are physical and 110 deg already empties the cup, so "a little" is
+# 105 deg with no hold (1-4 of 8 balls, measured) and "all" 180 deg held for 0.7 s (8 of 8).
+POUR_ANGLE = {"little": np.deg2rad(105), "all": np.deg2rad(180)}
 POUR_THROW = 0.05  # m, measured mean sideways flight of the poured balls
-POUR_HOLD = {"little": 2, "all": 14}  # control steps held at the pour angle
+POUR_ROLL_STEP = 0.08  # rad per control step on average (1.6 rad/s) for the wrist-3 roll
+POUR_HOLD = {"little": 0, "all": 14}  # control steps held at the pour angle
 HOME_TCP = np.array([-0.3, -0.3, 0.32])
 HOME_SEED = np.array([-2.36, -0.3, 1.9, 0.0, 1.57, 0.0])
 # A top-down configuration (tool pointing at the table) found once by multi-start IK for a TCP at
@@ -227,9 +230,9 @@ def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -
     above = ik.solve(target + [0, 0, SAFE_HEIGHT - POUR_HEIGHT], rot, plan.q)
     plan.joint_move("move", above)
     plan.tool_move("move", target, rot)
-    plan.wrist_roll("pour", angle, n=int(np.ceil(0.5 * angle * sc.CONTROL_HZ / np.pi * 2)))
+    plan.wrist_roll("pour", angle, n=int(np.ceil(angle / POUR_ROLL_STEP)))
     plan.idle("pour", POUR_HOLD[amount])
-    plan.wrist_roll("pour", -angle, n=14)
+    plan.wrist_roll("pour", -angle, n=int(np.ceil(angle / POUR_ROLL_STEP)))
     plan.idle("idle", 6)
     return plan
 

@@ -298,7 +298,7 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
     # Grasp assist: a weld per cup, switched on by the env only while the fingers squeeze that cup.
     welds = "\n".join(f'<weld name="grasp_{o.body}" body1="gripper" body2="{o.body}" active="false" solref="0.01 1"/>'
                       for o in layout.objects if o.spec.kind == "cup")
-    ctrl_opts = 'kp="800" kv="80" forcerange="-150 150"'
+    ctrl_opts = 'kp="3000" kv="150" forcerange="-300 300"'
     actuators = "\n".join(f'<position name="{j}" joint="{j}" {ctrl_opts}/>' for j in ARM_JOINTS)
     return f"""<mujoco model="lang_tabletop">
   <compiler angle="radian" autolimits="true"/>
