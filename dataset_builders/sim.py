@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import functools
 import itertools
-import os
 import shlex
 import time
 from collections.abc import Callable, Iterator, Sequence
@@ -20,14 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang.envs import ENV_FPS, TASKS
 from lerobot_lang.envs.episode import EpisodeRecord
 from lerobot_lang.envs.protocols import Protocol
-
-try:
-    from lerobot_lang.envs import ENV_FPS, TASKS
-except ImportError:  # lerobot_lang.envs exports these once the env lands; same values
-    TASKS = ("pick", "pour", "pick_pour", "push")
-    ENV_FPS = 20
 
 ATTEMPTS_PER_EPISODE = 5
 CAMERA_SIDE_RANGE = (16, 1024)
@@ -80,7 +74,7 @@ def build_sim(
 ) -> BuildReport:
     """Write ``episodes`` successful expert demos of ``task`` to the LeRobot dataset ``out``.
 
-    ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.expert.collect_episode``;
+    ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
     with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
@@ -145,7 +139,8 @@ def successful_demos(
             if attempts == budget:
                 raise ExpertGaveUp(
                     f"the {task!r} expert failed too often: {budget} rollouts gave only {index - indices[0]} "
-                    f"successful demos for episodes {indices[0]}..{indices[-1]} (seed {seed}, protocol {protocol.names})"
+                    f"successful demos for episodes {indices[0]}..{indices[-1]} "
+                    f"(seed {seed}, protocols {protocol.names})"
                 )
             attempts += 1
             episode_seed = expert_seed(seed, index, attempt)
@@ -168,8 +163,7 @@ def sim_command(
 
 
 def _scripted_expert() -> EpisodeSource:
-    os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must precede the mujoco import
-    from lerobot_lang.envs.expert import collect_episode
+    from lerobot_lang.envs.rollout import collect_episode  # lerobot_lang/__init__ defaulted MUJOCO_GL=egl
 
     return collect_episode
 
@@ -183,8 +177,9 @@ def _check_sim_args(
         if not _is_int(value) or value < low:
             raise BuildInputError(f"{name} must be an integer >= {low}, got {value!r}")
     low, high = CAMERA_SIDE_RANGE
-    if not isinstance(camera_size, Sequence) or len(camera_size) != 2 or not all(_is_int(n) and low <= n <= high and n % 2 == 0 for n in camera_size):
-        raise BuildInputError(f"camera_size must be (height, width), even integers in {low}..{high}, got {camera_size!r}")
+    sides_ok = isinstance(camera_size, Sequence) and len(camera_size) == 2
+    if not sides_ok or not all(_is_int(n) and low <= n <= high and n % 2 == 0 for n in camera_size):
+        raise BuildInputError(f"camera_size must be (height, width), even integers in {low}..{high}: {camera_size!r}")
     if not isinstance(protocol, Protocol):
         raise BuildInputError(f"protocol must be a Protocol, got {type(protocol).__name__}")
 

@@ -8,14 +8,19 @@ What a build leaves at OUT (everything but ``meta/lerobot_lang/`` is lerobot's o
     meta/lerobot_lang/episodes.jsonl one JSON object per episode, in episode order (the task spec):
         {"episode_index", "length", "task", "spec", "success", "task_aug",
          "subtasks": [{"start", "end", "text"}], "interjections": [{"frame", "text"}], "info"}
-    meta/lerobot_lang/build.json     {"command", "repo_id", "fps", "robot_type", "video_codec",
-                                      "total_episodes", "total_frames", "versions", ...builder params}
+    meta/lerobot_lang/build.json     {"command", "repo_id", "fps", "robot_type", "total_episodes",
+                                      "total_frames", "versions", ...builder params}
 
 Why a sidecar for the task spec: ``meta/info.json`` is parsed into lerobot's ``DatasetInfo``, which
 drops unknown keys, and ``meta/episodes`` parquet files are rewritten (unknown columns lost) by
 ``aggregate_datasets`` and ``lerobot-edit-dataset``. A file under ``meta/`` travels with the dataset
-(``push_to_hub`` uploads the whole folder) but is not renumbered by lerobot's edit tools: after a
-``delete_episodes``/``split`` rebuild it with :func:`read_episode_entries` + the tool's mapping.
+(``push_to_hub`` uploads the whole folder); lerobot's edit tools do not copy or renumber it.
+
+lerobot 0.6.1 edit tools on these datasets: ``info`` and ``remove_feature`` work; ``delete_episodes``,
+``split`` and ``merge`` fail on any >=2-D numeric feature such as ``observation.objects`` (6,5)
+(pandas cannot filter or re-encode ``datasets``' ArrayND columns), so shard merging below works
+around it. ``lerobot-dataset-viz`` fails on any dataset with language columns (torch's
+default_collate); visualise a ``remove_feature`` copy without them.
 
 Language columns are lerobot's (``lerobot.datasets.language``), written the way ``lerobot-annotate``
 writes them: rows are staged with ``EpisodeStaging``, checked with ``StagingValidator`` and written
@@ -29,9 +34,13 @@ Atomic output: a build happens in ``.<OUT name>.partial-<pid>/`` next to OUT and
 only when complete. A killed build leaves only that hidden folder, which the next build into the
 same OUT removes (after restoring an old dataset it had moved aside, if it died mid-swap).
 
-Video codec: h264 by default. On this 2-core CPU, 1000 frames at 128x128 encoded in 3.7 s (h264)
-vs 3.3 s (libsvtav1, lerobot's default) and decoded in about the same time, but libsvtav1 kills the
-process with SIGFPE on small frames (16x16), so h264 is the robust choice at equal speed.
+Video codec (``video_codec=None``): libsvtav1, lerobot's default and the faster encoder here
+(2-core CPU, 1748 expert frames at 128x128: 6.1-6.5 s vs 7.6-8.6 s for h264; decoding with pyav
+took the same 7-8 s for both), except when a camera is under 32 px tall: SVT-AV1 then kills the
+process with SIGFPE (seen at 16x16 and 24x24), so those datasets use h264. ``info.json`` records the
+codec. Frames go to lerobot's streaming encoder (faster than its PNG-then-encode path) with a queue
+that holds a whole episode: the encoder drops frames, with only a warning, when its queue is full,
+and with lerobot's default of 30 frames it did so on the first expert build.
 """
 
 from __future__ import annotations
@@ -61,14 +70,15 @@ from lerobot.annotations.steerable_pipeline.writer import LanguageColumnsWriter,
 from lerobot.configs.video import RGBEncoderConfig
 from lerobot.datasets.aggregate import aggregate_datasets
 from lerobot.datasets.feature_utils import get_hf_features_from_features
-from lerobot.datasets.io_utils import write_table_one_row_group_per_episode
+from lerobot.datasets.io_utils import load_info, write_table_one_row_group_per_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
 from lerobot_lang.envs.episode import EpisodeRecord
 
 DEFAULT_ROBOT_TYPE = "ur5_lang_tabletop"
-DEFAULT_VIDEO_CODEC = "h264"
+AV1_MIN_HEIGHT = 32
+MAX_EPISODE_FRAMES = 100_000  # the streaming encoder's queue size: no episode may overflow it
 STATE_NAMES = ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]
 OBJECT_FIELDS = ["class_id", "ymin", "xmin", "ymax", "xmax"]
 IMAGE_PREFIX = "observation.images."
@@ -80,14 +90,14 @@ RecordsFactory = Callable[[Sequence[int]], Iterable[EpisodeRecord]]
 
 
 @dataclass(frozen=True)
-class WriteOptions:
+class _WriteOptions:
     """How frames are written; shared by the in-process and the sharded paths."""
 
     repo_id: str
     fps: int
     features: dict | None
     robot_type: str
-    video_codec: str
+    video_codec: str | None
 
 
 # ---------------------------------------------------------------- public API
@@ -105,13 +115,19 @@ def features_from_record(record: EpisodeRecord) -> dict:
     return features
 
 
+def default_video_codec(features: dict) -> str:
+    """libsvtav1 (faster here), or h264 if a camera is under ``AV1_MIN_HEIGHT`` px tall (SVT-AV1 crashes)."""
+    heights = [spec["shape"][0] for spec in features.values() if spec["dtype"] == "video"]
+    return "h264" if any(height < AV1_MIN_HEIGHT for height in heights) else "libsvtav1"
+
+
 def check_output_dir(out: Path, overwrite: bool) -> Path:
     """Return ``out`` resolved, or raise if a build may not write there."""
     out = Path(out).expanduser().resolve()
     if out.exists() and not out.is_dir():
         raise FileExistsError(f"output path {out} exists and is not a directory")
     if out.exists() and not overwrite:
-        raise FileExistsError(f"output directory {out} already exists (pass overwrite=True / --overwrite to replace it)")
+        raise FileExistsError(f"output directory {out} already exists (use overwrite=True / --overwrite to replace it)")
     if out.exists() and any(out.iterdir()) and not (out / "meta" / "info.json").is_file():
         raise FileExistsError(f"refusing to overwrite {out}: it is not empty and not a LeRobot dataset")
     return out
@@ -127,16 +143,17 @@ def write_dataset(
     features: dict | None = None,
     robot_type: str = DEFAULT_ROBOT_TYPE,
     overwrite: bool = False,
-    video_codec: str = DEFAULT_VIDEO_CODEC,
+    video_codec: str | None = None,
     build_info: dict | None = None,
 ) -> Path:
     """Write ``records`` (in order: episode i = i-th record) as one LeRobot dataset at ``out``.
 
-    ``features`` defaults to :func:`features_from_record` of the first record. ``build_info`` is
-    merged into ``meta/lerobot_lang/build.json``. Returns the resolved ``out``.
+    ``features`` defaults to :func:`features_from_record` of the first record; ``video_codec`` to
+    :func:`default_video_codec`. ``build_info`` is merged into ``meta/lerobot_lang/build.json``.
+    Returns the resolved ``out``.
     """
-    out = check_output_dir(out, overwrite)
-    options = WriteOptions(repo_id, fps, features, robot_type, video_codec)
+    out = _prepare_output(out, overwrite)
+    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
     with _build_workspace(out) as workspace:
         dataset = workspace / "dataset"
         entries = _write_frames(records, dataset, options)
@@ -157,15 +174,16 @@ def write_sharded(
     features: dict | None = None,
     robot_type: str = DEFAULT_ROBOT_TYPE,
     overwrite: bool = False,
-    video_codec: str = DEFAULT_VIDEO_CODEC,
+    video_codec: str | None = None,
     build_info: dict | None = None,
 ) -> Path:
     """Like :func:`write_dataset`, with ``workers`` processes each writing a contiguous shard.
 
     ``make_records(indices)`` must yield the records of those episode indices, in order; it runs
     in spawned worker processes, so it must be picklable (a module-level function or a
-    ``functools.partial`` of one). Shards are merged with lerobot's ``aggregate_datasets``; the
-    result equals the in-process build of ``make_records(range(num_episodes))`` episode by episode.
+    ``functools.partial`` of one), and a calling script needs an ``if __name__ == "__main__":``
+    guard. Shards are merged with lerobot's ``aggregate_datasets``; the data parquet equals that of
+    the in-process build of ``make_records(range(num_episodes))``, byte for byte.
     """
     if num_episodes < 1:
         raise ValueError(f"num_episodes must be >= 1, got {num_episodes}")
@@ -183,8 +201,8 @@ def write_sharded(
             video_codec=video_codec,
             build_info=build_info,
         )
-    out = check_output_dir(out, overwrite)
-    options = WriteOptions(repo_id, fps, features, robot_type, video_codec)
+    out = _prepare_output(out, overwrite)
+    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
     with _build_workspace(out) as workspace:
         dataset = workspace / "dataset"
         shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
@@ -220,7 +238,7 @@ def _default_names(key: str, shape: tuple[int, ...]) -> list[str] | None:
 def _write_frames(
     records: Iterable[EpisodeRecord],
     root: Path,
-    options: WriteOptions,
+    options: _WriteOptions,
     *,
     desc: str = "episodes",
     position: int = 0,
@@ -242,8 +260,9 @@ def _write_frames(
         robot_type=options.robot_type,
         use_videos=True,
         video_backend="pyav",
-        rgb_encoder=RGBEncoderConfig(vcodec=options.video_codec),
+        rgb_encoder=RGBEncoderConfig(vcodec=options.video_codec or default_video_codec(features)),
         streaming_encoding=True,
+        encoder_queue_maxsize=MAX_EPISODE_FRAMES,
     )
     entries = []
     bar = tqdm(desc=desc, total=total, unit="ep", position=position)
@@ -266,9 +285,11 @@ def _write_frames(
 def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
     """Raise a ValueError naming the episode if ``record`` does not fit ``features``."""
     where = f"episode {index} ({record.task!r})"
+    if not 0 < record.length <= MAX_EPISODE_FRAMES:
+        raise ValueError(f"{where}: {record.length} frames; an episode needs 1..{MAX_EPISODE_FRAMES}")
     missing, extra = set(features) - set(record.frames), set(record.frames) - set(features)
     if missing or extra:
-        raise ValueError(f"{where}: frame keys differ from the features (missing {sorted(missing)}, extra {sorted(extra)})")
+        raise ValueError(f"{where}: frame keys != features: missing {sorted(missing)}, extra {sorted(extra)}")
     for key, spec in features.items():
         array = record.frames[key]
         dtype = "uint8" if spec["dtype"] == "video" else spec["dtype"]
@@ -324,7 +345,7 @@ def _shard_ranges(num_episodes: int, workers: int) -> list[range]:
 
 
 def _write_shard(
-    make_records: RecordsFactory, indices: range, root: Path, options: WriteOptions, position: int
+    make_records: RecordsFactory, indices: range, root: Path, options: _WriteOptions, position: int
 ) -> list[dict]:
     """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
     desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
@@ -334,7 +355,7 @@ def _write_shard(
 
 
 def _write_shards(
-    make_records: RecordsFactory, num_episodes: int, workers: int, shards_dir: Path, options: WriteOptions
+    make_records: RecordsFactory, num_episodes: int, workers: int, shards_dir: Path, options: _WriteOptions
 ) -> tuple[list[Path], list[dict]]:
     """Write the shards in parallel; return their roots and the globally renumbered entries."""
     ranges = _shard_ranges(num_episodes, workers)
@@ -346,7 +367,10 @@ def _write_shards(
         max_workers=len(ranges), mp_context=spawn, initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),)
     )
     with pool:
-        jobs = [pool.submit(_write_shard, make_records, r, root, options, k) for k, (r, root) in enumerate(zip(ranges, roots))]
+        jobs = [
+            pool.submit(_write_shard, make_records, indices, root, options, position)
+            for position, (indices, root) in enumerate(zip(ranges, roots, strict=True))
+        ]
         try:
             shard_entries = [job.result() for job in jobs]
         except BaseException:
@@ -432,13 +456,14 @@ def _language_rows(entry: dict, frame_timestamps: Sequence[float]) -> tuple[list
     persistent += [_row("assistant", _plan_text(entry, f), "plan", frame_timestamps[f]) for f in plan_frames]
     events = []
     for interjection in entry["interjections"]:
-        t = frame_timestamps[interjection["frame"]]
-        events += [_row("user", interjection["text"], "interjection", t), speech_atom(t, f"Okay: {interjection['text']}")]
+        t, text = frame_timestamps[interjection["frame"]], interjection["text"]
+        events += [_row("user", text, "interjection", t), speech_atom(t, f"Okay: {text}")]
     return persistent, events
 
 
 def _row(role: str, content: str, style: str, timestamp: float) -> dict:
-    return {"role": role, "content": content, "style": style, "timestamp": float(timestamp), "camera": None, "tool_calls": None}
+    return {"role": role, "content": content, "style": style, "timestamp": float(timestamp), "camera": None,
+            "tool_calls": None}
 
 
 def _plan_text(entry: dict, frame: int) -> str:
@@ -448,16 +473,15 @@ def _plan_text(entry: dict, frame: int) -> str:
 
 
 def _info_features(dataset: Path) -> dict:
-    return json.loads((dataset / "meta" / "info.json").read_text(encoding="utf-8"))["features"]
+    return load_info(dataset).features
 
 
-def _build_json(options: WriteOptions, command: str, build_info: dict | None, entries: list[dict]) -> dict:
+def _build_json(options: _WriteOptions, command: str, build_info: dict | None, entries: list[dict]) -> dict:
     return {
         "command": command,
         "repo_id": options.repo_id,
         "fps": options.fps,
         "robot_type": options.robot_type,
-        "video_codec": options.video_codec,
         "total_episodes": len(entries),
         "total_frames": sum(entry["length"] for entry in entries),
         "versions": _versions(),
@@ -476,11 +500,18 @@ def _versions() -> dict:
 # ---------------------------------------------------------------- atomic output
 
 
+def _prepare_output(out: Path, overwrite: bool) -> Path:
+    """Clean up after dead builds into ``out``, then check that this build may write it."""
+    out = Path(out).expanduser().resolve()
+    if out.parent.is_dir():
+        _remove_stale_workspaces(out)
+    return check_output_dir(out, overwrite)
+
+
 @contextlib.contextmanager
 def _build_workspace(out: Path) -> Iterator[Path]:
     """A fresh ``.<name>.partial-<pid>`` folder next to ``out``, removed when the build ends."""
     out.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale_workspaces(out)
     workspace = out.parent / f".{out.name}.partial-{os.getpid()}"
     shutil.rmtree(workspace, ignore_errors=True)
     workspace.mkdir()

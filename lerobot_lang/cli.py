@@ -3,20 +3,17 @@
 Each command is a function that adds its subparser and sets ``run`` (``args -> exit code``); add
 new ones to ``COMMANDS`` (top level: ``augment``, ``check``, ``viz``, ``ers`` ...) or
 ``BUILD_SOURCES`` (``build <source>``: ``languagepolicies`` ...). Heavy imports (torch, lerobot,
-mujoco) happen inside ``run`` so that ``--help`` and input errors are instant. Bad input is
-reported as one line on stderr with exit code 2, before anything is written.
+mujoco) happen inside ``run``. Bad input is reported as one line on stderr with exit code 2,
+before anything is written. ``MUJOCO_GL=egl`` (headless) is defaulted by ``lerobot_lang/__init__``,
+which runs before this module.
 """
 
 from __future__ import annotations
 
-import os
-
-os.environ.setdefault("MUJOCO_GL", "egl")  # headless rendering; must be set before mujoco is imported
-
-import argparse  # noqa: E402
-import sys  # noqa: E402
-from collections.abc import Callable  # noqa: E402
-from pathlib import Path  # noqa: E402
+import argparse
+import sys
+from collections.abc import Callable
+from pathlib import Path
 
 USAGE_ERROR = 2
 
@@ -101,16 +98,20 @@ def add_build_sim(sources: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--task", required=True, choices=TASKS, help="the task to demonstrate")
     parser.add_argument("--episodes", required=True, type=int, metavar="N", help="number of successful demos to keep")
-    parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed; the same seed gives the same demos (default 0)")
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="dataset directory to create (must not exist)")
-    parser.add_argument("--workers", type=int, default=1, metavar="K", help="parallel worker processes, one shard each (default 1)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed: same seed, same demos (default 0)")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="dataset directory to create")
     parser.add_argument(
-        "--camera-size", type=parse_camera_size, default=(128, 128), metavar="HxW", help="camera image size (default 128x128)"
+        "--workers", type=int, default=1, metavar="K", help="worker processes, one shard of episodes each (default 1)"
+    )
+    parser.add_argument(
+        "--camera-size", type=parse_camera_size, default=(128, 128), metavar="HxW", help="image size (default 128x128)"
     )
     parser.add_argument(
         "--protocol", action="append", default=[], metavar="NAME[=VALUE]", help="perturbation protocol (see below)"
     )
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out once the new one is complete")
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace an existing dataset at --out once the new one is complete"
+    )
     parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
     parser.set_defaults(run=run_build_sim)
 

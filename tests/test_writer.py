@@ -174,6 +174,15 @@ def test_existing_output_needs_overwrite(records, tmp_path):
     assert leftovers(tmp_path) == []
 
 
+def test_next_build_restores_a_dataset_a_dead_build_had_moved_aside(records, tmp_path):
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    previous = build(tmp_path / f".ds.partial-{int(dead.stdout)}" / "previous", records[:1])
+    with pytest.raises(FileExistsError, match="already exists"):
+        build(tmp_path / "ds", records[1:])
+    assert read_episode_entries(tmp_path / "ds")[0]["task"] == records[0].task
+    assert not previous.exists() and leftovers(tmp_path) == []
+
+
 def test_failed_build_leaves_nothing(records, tmp_path):
     def broken_records():
         yield records[0]

@@ -15,7 +15,7 @@ import numpy as np
 from lerobot_lang.language.catalog import CLUTTER_COLORS, CLUTTER_KINDS, RGBA, ObjectSpec, sample_lp_objects
 
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
-TIMESTEP = 0.0025  # s; 20 physics steps per 20 Hz control step
+TIMESTEP = 0.005  # s; 10 physics steps per 20 Hz control step
 CONTROL_HZ = 20
 FINGER_TRAVEL = 0.05  # m per finger; 0.10 m opening, cups are 0.07 m wide
 CUP_RADIUS, CUP_HEIGHT = 0.035, 0.11
@@ -189,7 +189,7 @@ def _gripper_xml() -> str:
     The ``tcp`` site sits between the finger pads; its z axis is the approach direction and its x
     axis the closing direction.
     """
-    finger = f'type="box" size="0.008 0.01 0.035" friction="1.5 0.02 0.001" rgba="0.15 0.15 0.15 1" {_layer(_ROBOT)}'
+    finger = f'type="box" size="0.008 0.01 0.055" friction="1.5 0.02 0.001" rgba="0.15 0.15 0.15 1" {_layer(_ROBOT)}'
     return f"""
                   <body name="gripper" pos="0 0.0823 0" gravcomp="1">
                     <inertial pos="0 0.03 0" mass="0.5" diaginertia="0.0005 0.0005 0.0005"/>
@@ -198,12 +198,12 @@ def _gripper_xml() -> str:
                     <body name="finger_left" pos="0 0.075 0" gravcomp="1">
                       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
                       <joint name="finger_left" type="slide" axis="1 0 0" range="0 {FINGER_TRAVEL}" damping="5"/>
-                      <geom {finger} pos="{-FINGER_TRAVEL - 0.008:.4f} 0.04 0" euler="1.5708 0 0"/>
+                      <geom {finger} pos="{-FINGER_TRAVEL - 0.008:.4f} 0.02 0" euler="1.5708 0 0"/>
                     </body>
                     <body name="finger_right" pos="0 0.075 0" gravcomp="1">
                       <inertial pos="0 0 0" mass="0.05" diaginertia="1e-5 1e-5 1e-5"/>
                       <joint name="finger_right" type="slide" axis="-1 0 0" range="0 {FINGER_TRAVEL}" damping="5"/>
-                      <geom {finger} pos="{FINGER_TRAVEL + 0.008:.4f} 0.04 0" euler="1.5708 0 0"/>
+                      <geom {finger} pos="{FINGER_TRAVEL + 0.008:.4f} 0.02 0" euler="1.5708 0 0"/>
                     </body>
                   </body>"""
 
@@ -304,7 +304,7 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{TIMESTEP}" integrator="implicitfast"/>
   <visual>
-    <quality shadowsize="0" offsamples="0"/>
+    <quality shadowsize="0" offsamples="0" numslices="12" numstacks="6" numquads="1"/>
     <global offwidth="{w}" offheight="{h}"/>
     <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   </visual>

@@ -201,13 +201,16 @@ class TabletopSim:
         r.update_scene(self.data, camera)
         seg = r.render()
         geom_ids = np.where(seg[:, :, 1] == int(mujoco.mjtObj.mjOBJ_GEOM), seg[:, :, 0], -1)
-        labels = self.geom_to_obj[geom_ids]
+        labels = self.geom_to_obj[geom_ids] + 1  # 0 = background / robot / balls
         h, w = labels.shape
+        n = len(self.layout.objects) + 1
+        # Which rows / columns each object covers, in two bincounts over the label image.
+        in_row = np.bincount((np.arange(h)[:, None] * n + labels).ravel(), minlength=h * n).reshape(h, n) > 0
+        in_col = np.bincount((np.arange(w)[None, :] * n + labels).ravel(), minlength=w * n).reshape(w, n) > 0
         rows = []
-        order = sorted(range(len(self.layout.objects)), key=lambda k: self.layout.objects[k].spec.class_id == 0)
+        order = sorted(range(n - 1), key=lambda k: self.layout.objects[k].spec.class_id == 0)
         for k in order:
-            mask = labels == k
-            ys, xs = np.flatnonzero(mask.any(axis=1)), np.flatnonzero(mask.any(axis=0))
+            ys, xs = np.flatnonzero(in_row[:, k + 1]), np.flatnonzero(in_col[:, k + 1])
             visible = len(ys) > 0
             rows.append([self.layout.objects[k].spec.class_id, ys[0] / h, xs[0] / w, (ys[-1] + 1) / h, (xs[-1] + 1) / w]
                         if visible else [0.0] * 5)

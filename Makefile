@@ -1,0 +1,21 @@
+# The two newcomer commands (see README): `make demo` and `make test`.
+export MUJOCO_GL ?= egl
+export HF_HUB_OFFLINE ?= 1
+VENV_BIN := .venv/bin
+
+.PHONY: setup demo test bench clean
+
+setup:
+	@bash tools/bootstrap.sh
+
+demo: setup
+	@$(VENV_BIN)/lerobot-lang demo --out outputs/demo
+
+test: setup
+	@$(VENV_BIN)/python -m pytest -q tests
+
+bench: setup
+	@$(VENV_BIN)/python benchmarks/run_all.py
+
+clean:
+	rm -rf outputs data .pytest_cache
