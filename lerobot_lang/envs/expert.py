@@ -27,10 +27,11 @@ PUSH_DISTANCE = 0.16
 TOOL_SPEED = 0.35  # m/s for tool-linear moves
 # LP pours 110 deg for "a little" and 180 deg for "all" (facts §1.6, `amount`); its sim spawned balls
 # while wrist-3 > 3 rad. Our balls are physical and 110 deg already empties the cup, so "a little" is
-# 105 deg with no hold (1-4 of 8 balls, measured) and "all" 180 deg held for 0.7 s (8 of 8).
-POUR_ANGLE = {"little": np.deg2rad(105), "all": np.deg2rad(180)}
+# 106 deg with no hold (1-6 of 8 balls over 30 scenes, measured) and "all" 180 deg held 0.7 s (8 of 8).
+POUR_ANGLE = {"little": np.deg2rad(106), "all": np.deg2rad(180)}
 POUR_THROW = 0.05  # m, measured mean sideways flight of the poured balls
 POUR_ROLL_STEP = 0.08  # rad per control step on average (1.6 rad/s) for the wrist-3 roll
+POUR_RETRY_EXTRA = np.deg2rad(6)  # if a pour dropped nothing, it is redone this much further (twice at most)
 POUR_HOLD = {"little": 0, "all": 14}  # control steps held at the pour angle
 HOME_TCP = np.array([-0.3, -0.3, 0.32])
 HOME_SEED = np.array([-2.36, -0.3, 1.9, 0.0, 1.57, 0.0])
@@ -217,7 +218,10 @@ def pour_offset(angle: float) -> float:
 
 
 def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -> PlanBuilder:
-    """(collision waypoint) -> move over the bowl -> pour (wrist-3 roll) -> roll back -> idle."""
+    """(collision waypoint) -> move over the bowl -> pour (wrist-3 roll) and hold.
+
+    The roll back is planned separately (``plan_pour_return``), once the controller has seen balls fall.
+    """
     ik, plan = arm_ik(), PlanBuilder(q=q.copy(), gripper=gripper, phase="pour")
     _rise_to_safe_height(plan, "move")
     angle = POUR_ANGLE[amount]
@@ -232,8 +236,14 @@ def plan_pour(q: np.ndarray, gripper: float, bowl_xy: np.ndarray, amount: str) -
     plan.tool_move("move", target, rot)
     plan.wrist_roll("pour", angle, n=int(np.ceil(angle / POUR_ROLL_STEP)))
     plan.idle("pour", POUR_HOLD[amount])
-    plan.wrist_roll("pour", -angle, n=int(np.ceil(angle / POUR_ROLL_STEP)))
-    plan.idle("idle", 6)
+    return plan
+
+
+def plan_pour_roll(q: np.ndarray, gripper: float, angle: float, hold: int, primitive: str = "pour") -> PlanBuilder:
+    """A wrist-3 roll by ``angle`` (negative rolls back), then ``hold`` idle steps."""
+    plan = PlanBuilder(q=q.copy(), gripper=gripper, phase="pour")
+    plan.wrist_roll(primitive, angle, n=int(np.ceil(abs(angle) / POUR_ROLL_STEP)))
+    plan.idle(primitive, hold)
     return plan
 
 
@@ -308,6 +318,7 @@ class ExpertController:
             plan = plan_push(self.q, self.gripper, xy, radius)
         self.current, self.planned_xy, self.planned_spec = phase, xy.copy(), self.env.task_spec
         self.queue = plan.actions()
+        self.rolled, self.retries = (POUR_ANGLE[self.env.task_spec.amount] if phase == "pour" else 0.0), 0
         self.primitive = self.queue[0][1] if self.queue else "idle"
 
     def _phase_to_replan(self) -> str | None:
@@ -325,6 +336,17 @@ class ExpertController:
             return self.current
         return None
 
+    def _continue_pour(self) -> None:
+        """Closed-loop pour: roll back after the roll; if no ball fell at all, pour again a bit further."""
+        if self.primitive == "pour":
+            self.queue = plan_pour_roll(self.q, self.gripper, -self.rolled, 0, "pour_back").actions()
+        elif self.primitive == "pour_back" and self.env.sim.balls_in_cups().all() and self.retries < 2:
+            self.retries += 1
+            self.rolled = POUR_ANGLE[self.env.task_spec.amount] + self.retries * POUR_RETRY_EXTRA
+            self.queue = plan_pour_roll(self.q, self.gripper, self.rolled, POUR_HOLD[self.env.task_spec.amount]).actions()
+        elif self.primitive == "pour_back":
+            self.queue = plan_pour_roll(self.q, self.gripper, 0.0, 6, "idle").actions()
+
     def act(self) -> tuple[np.ndarray, str, str]:
         """The next 7-d joint target, with the LP phase and primitive it belongs to."""
         phase = self._phase_to_replan()
@@ -338,4 +360,6 @@ class ExpertController:
             return np.append(self.q, self.gripper).astype(np.float32), self.current, "idle"
         phase, self.primitive, action = self.queue.pop(0)
         self.q, self.gripper = action[:6].astype(np.float64), float(action[6])
+        if not self.queue and self.current == "pour":
+            self._continue_pour()
         return action, phase, self.primitive

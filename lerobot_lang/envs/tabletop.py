@@ -23,6 +23,7 @@ TASKS = ("pick", "pour", "pick_pour", "push")
 ENV_FPS = sc.CONTROL_HZ
 MAX_EPISODE_STEPS = {"pick": 200, "pour": 200, "pick_pour": 360, "push": 200}
 PUSH_SUCCESS_DISTANCE = 0.08  # m moved to the right (+x, image right) for push success
+PUSH_MAX_DRIFT = 0.5  # |sideways| / rightward motion: the push must head within ~27 deg of "right"
 logger = logging.getLogger(__name__)
 
 
@@ -251,7 +252,8 @@ class LangTabletopEnv(gym.Env):
     def _pushed(self) -> bool:
         k = self.task_spec.target_index
         moved = self.sim.object_pos(k)[:2] - self.start_xy[k]
-        return moved[0] >= PUSH_SUCCESS_DISTANCE and abs(moved[1]) < 0.06 and self.sim.object_up(k)[2] > 0.9
+        return (moved[0] >= PUSH_SUCCESS_DISTANCE and abs(moved[1]) <= PUSH_MAX_DRIFT * moved[0]
+                and self.sim.object_up(k)[2] > 0.9)
 
     def _success(self) -> bool:
         if self.task == "pick":
