@@ -298,8 +298,11 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
     # Grasp assist: a weld per cup, switched on by the env only while the fingers squeeze that cup.
     welds = "\n".join(f'<weld name="grasp_{o.body}" body1="gripper" body2="{o.body}" active="false" solref="0.01 1"/>'
                       for o in layout.objects if o.spec.kind == "cup")
-    ctrl_opts = 'kp="3000" kv="150" forcerange="-300 300"'
-    actuators = "\n".join(f'<position name="{j}" joint="{j}" {ctrl_opts}/>' for j in ARM_JOINTS)
+    # Position servos, about critically damped for each joint's inertia (the light wrists need less kv).
+    gains = {"shoulder_pan": (3000, 150), "shoulder_lift": (3000, 150), "elbow": (3000, 150),
+             "wrist_1": (1500, 40), "wrist_2": (1500, 40), "wrist_3": (1500, 25)}
+    actuators = "\n".join(f'<position name="{j}" joint="{j}" kp="{kp}" kv="{kv}" forcerange="-300 300"/>'
+                           for j, (kp, kv) in gains.items())
     return f"""<mujoco model="lang_tabletop">
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{TIMESTEP}" integrator="implicitfast"/>
@@ -319,11 +322,11 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
     {balls}
   </worldbody>
   <equality>
-    <joint joint1="finger_left" joint2="finger_right" polycoef="0 1 0 0 0" solref="0.005 1"/>
     {welds}
   </equality>
   <actuator>
     {actuators}
-    <position name="gripper" joint="finger_left" kp="300" kv="10" forcerange="-40 40" ctrlrange="0 {FINGER_TRAVEL}"/>
+    <position name="gripper_left" joint="finger_left" kp="300" kv="10" forcerange="-40 40" ctrlrange="0 {FINGER_TRAVEL}"/>
+    <position name="gripper_right" joint="finger_right" kp="300" kv="10" forcerange="-40 40" ctrlrange="0 {FINGER_TRAVEL}"/>
   </actuator>
 </mujoco>"""

@@ -59,7 +59,7 @@ class TabletopSim:
         self.data.ctrl[:6] = q
         self.gripper = float(gripper)
         self.data.qpos[self.finger_qpos] = self.data.qpos[self.finger_qpos + 1] = self._finger_target()
-        self.data.ctrl[6] = self._finger_target()
+        self.data.ctrl[6:8] = self._finger_target()
         mujoco.mj_forward(self.model, self.data)
 
     def state(self) -> np.ndarray:
@@ -73,7 +73,7 @@ class TabletopSim:
         """Apply one 20 Hz control step: absolute joint targets and a rate-limited gripper closure."""
         self.data.ctrl[:6] = action[:6]
         self.gripper += float(np.clip(action[6] - self.gripper, -GRIPPER_RATE, GRIPPER_RATE))
-        self.data.ctrl[6] = self._finger_target()
+        self.data.ctrl[6:8] = self._finger_target()
         for _ in range(SUBSTEPS):
             mujoco.mj_step(self.model, self.data)
         self._check_stable()
