@@ -41,6 +41,10 @@ process with SIGFPE (seen at 16x16 and 24x24), so those datasets use h264. ``inf
 codec. Frames go to lerobot's streaming encoder (faster than its PNG-then-encode path) with a queue
 that holds a whole episode: the encoder drops frames, with only a warning, when its queue is full,
 and with lerobot's default of 30 frames it did so on the first expert build.
+
+Quiet builds: a build prints only its progress bars and summary. :func:`_quiet_build` mutes
+FFmpeg's log lines (libx264's stats, the mp4 muxer's "second pass"), SVT-AV1's banner and the
+``Map`` progress bars of ``datasets`` while a build runs.
 """
 
 from __future__ import annotations
@@ -53,6 +57,7 @@ import json
 import os
 import platform
 import shutil
+import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass
@@ -87,6 +92,7 @@ EPISODES_FILE = SIDECAR_DIR / "episodes.jsonl"
 BUILD_FILE = SIDECAR_DIR / "build.json"
 VERSIONED_PACKAGES = ("lerobot_policy_lang", "lerobot", "mujoco", "numpy", "torch", "av", "pyarrow")
 RecordsFactory = Callable[[Sequence[int]], Iterable[EpisodeRecord]]
+MERGE_BARS = ("Validate all meta data:", "Copy data and videos:")  # aggregate_datasets' tqdm bars
 
 
 @dataclass(frozen=True)
@@ -154,7 +160,7 @@ def write_dataset(
     """
     out = _prepare_output(out, overwrite)
     options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
-    with _build_workspace(out) as workspace:
+    with _quiet_build(), _build_workspace(out) as workspace:
         dataset = workspace / "dataset"
         entries = _write_frames(records, dataset, options)
         _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
@@ -203,7 +209,7 @@ def write_sharded(
         )
     out = _prepare_output(out, overwrite)
     options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
-    with _build_workspace(out) as workspace:
+    with _quiet_build(), _build_workspace(out) as workspace:
         dataset = workspace / "dataset"
         shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
         _merge_shards(shard_roots, dataset, repo_id)
@@ -225,6 +231,48 @@ def read_build_info(root: Path) -> dict:
 
 
 # ---------------------------------------------------------------- frames
+
+
+@contextlib.contextmanager
+def _quiet_build() -> Iterator[None]:
+    """Mute the encoders' and ``datasets``' terminal output for the duration of a build.
+
+    * FFmpeg: lerobot's encoder thread calls ``av.logging.restore_default_callback()`` after each
+      episode, which reinstalls FFmpeg's own printing callback, so PyAV's ``set_level`` does not
+      stick; that callback filters on libav's level, set here to ERROR and back to FFmpeg's
+      default (INFO) afterwards (PyAV cannot read the previous level).
+    * SVT-AV1 prints its banner itself, filtered by the ``SVT_LOG`` variable it reads at each
+      encoder start (1 = errors only); an ``SVT_LOG`` already set is kept.
+    * ``datasets`` shows a ``Map`` bar in every ``save_episode``.
+    """
+    import av
+    from datasets.utils import logging as datasets_logging
+
+    svt_log = os.environ.get("SVT_LOG")
+    bars = datasets_logging.is_progress_bar_enabled()
+    os.environ.setdefault("SVT_LOG", "1")
+    av.logging.set_libav_level(av.logging.ERROR)
+    datasets_logging.disable_progress_bar()
+    try:
+        yield
+    finally:
+        av.logging.set_libav_level(av.logging.INFO)
+        if svt_log is None:
+            os.environ.pop("SVT_LOG", None)
+        if bars:
+            datasets_logging.enable_progress_bar()
+
+
+@contextlib.contextmanager
+def _without_progress_bars(descs: Sequence[str]) -> Iterator[None]:
+    """Capture stderr; pass on all of it but the lines of the tqdm bars named ``descs``."""
+    captured = io.StringIO()
+    try:
+        with contextlib.redirect_stderr(captured):
+            yield
+    finally:
+        lines = captured.getvalue().replace("\r", "\n").splitlines(keepends=True)
+        sys.stderr.write("".join(line for line in lines if line.strip() and not line.lstrip().startswith(descs)))
 
 
 def _default_names(key: str, shape: tuple[int, ...]) -> list[str] | None:
@@ -349,8 +397,9 @@ def _write_shard(
 ) -> list[dict]:
     """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
     desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
-    entries = _write_frames(make_records(indices), root, options, desc=desc, position=position, total=len(indices))
-    _rewrite_data_files(root, _without_extension_types)
+    with _quiet_build():
+        entries = _write_frames(make_records(indices), root, options, desc=desc, position=position, total=len(indices))
+        _rewrite_data_files(root, _without_extension_types)
     return entries
 
 
@@ -393,12 +442,13 @@ def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
     data is cast back to the schema ``LeRobotDataset.create`` writes: the data parquet of a sharded
     build is byte-identical to the in-process build's.
     """
-    aggregate_datasets(
-        repo_ids=[f"{repo_id}-{root.name}" for root in shard_roots],
-        aggr_repo_id=repo_id,
-        roots=shard_roots,
-        aggr_root=dataset,
-    )
+    with _without_progress_bars(MERGE_BARS):
+        aggregate_datasets(
+            repo_ids=[f"{repo_id}-{root.name}" for root in shard_roots],
+            aggr_repo_id=repo_id,
+            roots=shard_roots,
+            aggr_root=dataset,
+        )
     schema = get_hf_features_from_features(_info_features(dataset)).arrow_schema
     _rewrite_data_files(dataset, lambda table: table.cast(schema))
 

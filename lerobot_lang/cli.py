@@ -1,11 +1,12 @@
 """The ``lerobot-lang`` command.
 
 Each command is a function that adds its subparser and sets ``run`` (``args -> exit code``); add
-new ones to ``COMMANDS`` (top level: ``augment``, ``check``, ``viz``, ``ers`` ...) or
-``BUILD_SOURCES`` (``build <source>``: ``languagepolicies`` ...). Heavy imports (torch, lerobot,
-mujoco) happen inside ``run``. Bad input is reported as one line on stderr with exit code 2,
-before anything is written. ``MUJOCO_GL=egl`` (headless) is defaulted by ``lerobot_lang/__init__``,
-which runs before this module.
+new ones to ``COMMANDS`` (top level: ``demo``, ``viz``, later ``augment``, ``check``, ``ers`` ...)
+or ``BUILD_SOURCES`` (``build <source>``: ``languagepolicies`` ...). Heavy imports (torch, lerobot,
+mujoco; ``lerobot_lang.envs`` imports lerobot) happen inside ``run``, so ``--help`` and bad
+arguments answer at once. Bad input is reported as one line on stderr with exit code 2, before
+anything is written. ``MUJOCO_GL=egl`` (headless) is defaulted by ``lerobot_lang/__init__``, which
+runs before this module.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 USAGE_ERROR = 2
+SIM_TASKS = ("pick", "pour", "pick_pour", "push")  # lerobot_lang.envs.TASKS, without importing lerobot
 
 
 class UsageError(Exception):
@@ -86,8 +88,6 @@ lerobot-train --dataset.repo_id=REPO_ID --dataset.root=OUT --dataset.video_backe
 
 
 def add_build_sim(sources: argparse._SubParsersAction) -> None:
-    from dataset_builders.sim import TASKS
-
     parser = sources.add_parser(
         "sim",
         help="scripted-expert demos in the MuJoCo tabletop",
@@ -96,7 +96,7 @@ def add_build_sim(sources: argparse._SubParsersAction) -> None:
         epilog=BUILD_SIM_EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--task", required=True, choices=TASKS, help="the task to demonstrate")
+    parser.add_argument("--task", required=True, choices=SIM_TASKS, help="the task to demonstrate")
     parser.add_argument("--episodes", required=True, type=int, metavar="N", help="number of successful demos to keep")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed: same seed, same demos (default 0)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="dataset directory to create")
@@ -153,5 +153,121 @@ def run_build_sim(args: argparse.Namespace) -> int:
     return 0
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_build]
+# ---------------------------------------------------------------- viz
+
+
+VIZ_EXAMPLES = """\
+examples:
+  lerobot-lang viz --root data/pick_pour --episode 3     # -> data/local_pick_pour_episode_3.rrd
+  lerobot-lang viz --root data/pick_pour --out outputs/rrd --compress-images
+  rerun data/local_pick_pour_episode_3.rrd               # open it in the rerun viewer
+
+The .rrd has what lerobot-dataset-viz logs (the cameras, state, action on the frame_index and
+timestamp timelines) plus the detection boxes (observation.images.top/detections), the sentence,
+subtask rows and interjections (language/*), the paraphrases and the task spec.
+"""
+
+
+def add_viz(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "viz",
+        help="write one episode of a dataset as a rerun .rrd file",
+        description="Write one episode of a LeRobot dataset as a rerun .rrd (lerobot-dataset-viz's view plus\n"
+        "detections and language) and print the file's path.",
+        epilog=VIZ_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--root", required=True, type=Path, metavar="DS", help="the dataset directory")
+    parser.add_argument("--episode", type=int, default=0, metavar="I", help="episode index (default 0)")
+    parser.add_argument(
+        "--out", type=Path, metavar="DIR", help="folder for the .rrd (default: the folder that holds DS)"
+    )
+    parser.add_argument(
+        "--repo-id", metavar="ID", help="dataset repo id (default: the build's, else local/<name of DS>)"
+    )
+    parser.add_argument("--compress-images", action="store_true", help="log JPEG frames: smaller file, lossy images")
+    parser.set_defaults(run=run_viz)
+
+
+def run_viz(args: argparse.Namespace) -> int:
+    from lerobot_lang.viz.rerun_episode import VizInputError, check_episode, record_episode
+
+    try:
+        check_episode(args.root, args.episode)
+    except VizInputError as error:
+        raise UsageError(error) from error
+    rrd = record_episode(
+        args.root, args.episode, out_dir=args.out, repo_id=args.repo_id, compress_images=args.compress_images
+    )
+    print(rrd.resolve())
+    return 0
+
+
+# ---------------------------------------------------------------- demo
+
+
+DEMO_EXAMPLES = """\
+examples:
+  lerobot-lang demo                                   # what `make demo` runs (--out outputs/demo)
+  lerobot-lang demo --out /tmp/demo --task push --episodes 3 --seed 1
+
+It writes DIR/dataset (re-running replaces it) and DIR/local_demo_<task>_episode_0.rrd.
+"""
+
+
+def add_demo(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "demo",
+        help="build a small sim dataset and a rerun .rrd of its first episode",
+        description="Build a small scripted-expert dataset (lerobot-lang build sim) into DIR/dataset, write a\n"
+        "rerun .rrd of episode 0 into DIR (lerobot-lang viz), and print where they are and how to open them.",
+        epilog=DEMO_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--out", type=Path, default=Path("outputs/demo"), metavar="DIR",
+                        help="output folder (default outputs/demo)")
+    parser.add_argument("--task", choices=SIM_TASKS, default="pick_pour", help="the task (default pick_pour)")
+    parser.add_argument("--episodes", type=int, default=6, metavar="N", help="number of demos (default 6)")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed (default 0)")
+    parser.set_defaults(run=run_demo)
+
+
+def run_demo(args: argparse.Namespace) -> int:
+    for name, low in (("episodes", 1), ("seed", 0)):
+        if getattr(args, name) < low:
+            raise UsageError(f"--{name} must be >= {low}, got {getattr(args, name)}")
+    out = args.out.expanduser().resolve()
+    if out.exists() and not out.is_dir():
+        raise UsageError(f"--out {out} exists and is not a directory")
+    repo_id = f"local/demo_{args.task}"
+    from dataset_builders.sim import BuildInputError, ExpertGaveUp, build_sim
+
+    try:
+        report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=out / "dataset",
+                           overwrite=True, repo_id=repo_id)
+    except (BuildInputError, FileExistsError) as error:
+        raise UsageError(error) from error
+    except ExpertGaveUp as error:
+        print(f"lerobot-lang: error: {error}", file=sys.stderr)
+        return 1
+    from lerobot_lang.viz.rerun_episode import record_episode
+
+    rrd = record_episode(report.out, 0, out_dir=out, repo_id=repo_id).resolve()
+    print(f"""
+demo finished:
+  dataset   {report.out}
+            {report.episodes} {report.task!r} episodes, {report.frames} frames, built in {report.seconds:.0f}s
+            expert success rate {report.success_rate:.0%} ({report.episodes}/{report.attempts} rollouts)
+  rerun     {rrd}
+            episode 0: camera with detection boxes, language, state and action
+
+open them:
+  rerun {rrd}
+  python -c 'from lerobot.datasets.lerobot_dataset import LeRobotDataset; \
+print(LeRobotDataset("{repo_id}", root="{report.out}", video_backend="pyav"))'
+  lerobot-lang viz --root {report.out} --episode 1     # another episode as .rrd""")
+    return 0
+
+
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_demo, add_build, add_viz]
 BUILD_SOURCES: list[Callable[[argparse._SubParsersAction], None]] = [add_build_sim]

@@ -1,3 +1,7 @@
-"""Shim imported by lerobot's plugin discovery (distribution name ``lerobot_policy_lang``)."""
+"""Shim imported by lerobot's plugin discovery (distribution name ``lerobot_policy_lang``).
 
-import lerobot_lang  # noqa: F401  (registers the env and policy configs)
+``register_third_party_plugins()`` (run by lerobot-train / lerobot-eval) imports this module; it
+registers the env (and, as they land, the policy configs).
+"""
+
+import lerobot_lang.envs  # noqa: F401  registers --env.type=lang_tabletop and the gym id
