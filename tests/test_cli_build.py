@@ -146,21 +146,17 @@ def test_killed_build_leaves_no_output_and_the_next_build_cleans_up(tmp_path):
     assert report.episodes == 2 and list(tmp_path.glob(".ds.partial-*")) == []
 
 
-def scripted_expert_available() -> bool:
-    try:
-        from lerobot_lang.envs.rollout import collect_episode  # noqa: F401
-    except ImportError:
-        return False
-    return True
-
-
-@pytest.mark.skipif(not scripted_expert_available(), reason="lerobot_lang.envs.rollout.collect_episode has not landed")
-def test_cli_builds_with_the_scripted_expert(tmp_path):
-    out = tmp_path / "pick"
-    argv = [LEROBOT_LANG, *build_args(out, "--seed", "0", "--camera-size", "64x64")]
-    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600)
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "expert success rate" in result.stdout
-    ds = LeRobotDataset("local/pick", root=out, video_backend="pyav")
+def test_cli_builds_with_the_scripted_expert_and_the_same_seed_gives_identical_data(tmp_path):
+    parquet = {}
+    for name in ("a", "b"):
+        out = tmp_path / name
+        argv = [LEROBOT_LANG, *build_args(out, "--seed", "0", "--camera-size", "64x64")]
+        result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600)
+        assert result.returncode == 0, result.stderr[-3000:]
+        assert "expert success rate" in result.stdout
+        parquet[name] = {p.relative_to(out): p.read_bytes() for p in sorted(out.glob("data/**/*.parquet"))}
+    ds = LeRobotDataset("local/pick", root=tmp_path / "a", video_backend="pyav")
     assert ds.num_episodes == 2 and ds[0]["observation.images.top"].shape == (3, 64, 64)
     assert any(row["style"] == "subtask" for row in ds[0]["language_persistent"])
+    assert sum(row["style"] == "task_aug" for row in ds[0]["language_persistent"]) >= 5
+    assert parquet["a"] and parquet["a"] == parquet["b"]

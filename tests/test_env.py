@@ -9,7 +9,7 @@ from lerobot_lang.envs import GYM_ID, TASKS, LangTabletopEnv, Protocol, parse_pr
 from lerobot_lang.envs.expert import ExpertController
 from lerobot_lang.envs.rollout import collect_episode
 from lerobot_lang.envs.sim import PhysicsUnstable
-from lerobot_lang.language import parse_command
+from lerobot_lang.language import ObjectSpec, parse_command
 from lerobot_lang.language.vocab import HELDOUT_WORDS
 
 
@@ -120,6 +120,10 @@ def test_interjection_changes_the_command_mid_episode_and_expert_follows():
     event = rec.interjections[0]
     assert 0 < event.frame < rec.length
     assert rec.spec["final"]["target_index"] != rec.spec["target_index"]
+    scene = [ObjectSpec(**{k: o[k] for k in ("kind", "color", "size", "shape")}) for o in rec.spec["scene"]]
+    before, after = (s for s in rec.subtasks if s.start < event.frame), (s for s in rec.subtasks if s.start >= event.frame)
+    assert all(parse_command(s.text, scene).target_index == rec.spec["target_index"] for s in before)
+    assert all(parse_command(s.text, scene).target_index == rec.spec["final"]["target_index"] for s in after)
 
 
 @pytest.mark.parametrize("disturbance", ["move", "knock"])

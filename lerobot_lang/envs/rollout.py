@@ -8,7 +8,7 @@ from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask
 from lerobot_lang.envs.expert import ExpertController, IKFailure
 from lerobot_lang.envs.protocols import Protocol
 from lerobot_lang.envs.tabletop import MAX_EPISODE_STEPS, LangTabletopEnv
-from lerobot_lang.language import generate_paraphrases, subtask_sentences
+from lerobot_lang.language import generate_paraphrases, generate_sentence, subtask_sentences
 
 N_PARAPHRASES = 5
 
@@ -42,9 +42,8 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
             spec=_spec_dict(env, first_spec),
             task_aug=generate_paraphrases(first_spec, env.scene, rng, n=N_PARAPHRASES,
                                           vocabulary=env.protocol.vocabulary, exclude=[first_sentence]),
-            subtasks=_subtasks(phases, subtask_sentences(first_spec, env.scene, rng, env.protocol.vocabulary)
-                               if task == "pick_pour" else [first_sentence]),
-            interjections=[Interjection(frame=t, text=text) for t, text in env.interjections],
+            subtasks=_subtasks(env, phases, first_spec, first_sentence, rng),
+            interjections=[Interjection(frame=t, text=text) for t, text, _ in env.interjections],
             success=failure is None and bool(info["is_success"]) and len(phases) > 0,
             info={k: _jsonable(v) for k, v in info.items()} | {
                 "replans": getattr(locals().get("expert"), "replans", 0), "failure": failure, "seed": seed},
@@ -62,15 +61,26 @@ def _append_frame(frames: dict, obs: dict, action: np.ndarray, cameras) -> None:
         frames[f"observation.images.{c}"].append(obs["pixels"][c])
 
 
-def _subtasks(phases: list[str], sentences: list[str]) -> list[Subtask]:
-    """One ``subtask`` row per run of the same LP phase; the text is that phase's own sentence."""
-    by_phase = dict(zip(["pick", "pour"], sentences, strict=False)) if len(sentences) == 2 else {}
+def _phase_sentences(env: LangTabletopEnv, spec, sentence: str, rng) -> dict[str, str]:
+    """The instruction of each LP phase under ``spec`` (pick_pour has one per phase)."""
+    if env.task == "pick_pour":
+        pick, pour = subtask_sentences(spec, env.scene, rng, env.protocol.vocabulary)
+        return {"pick": pick, "pour": pour}
+    return {"pick": sentence, "pour": sentence, "push": sentence}
+
+
+def _subtasks(env: LangTabletopEnv, phases: list[str], first_spec, first_sentence: str, rng) -> list[Subtask]:
+    """One ``subtask`` row per run of the same LP phase and command; an interjection starts a new row."""
+    timeline = [(0, _phase_sentences(env, first_spec, first_sentence, rng))]
+    for frame, _, spec in env.interjections:
+        timeline.append((frame, _phase_sentences(env, spec, generate_sentence(spec, env.scene, rng, env.protocol.vocabulary), rng)))
     out: list[Subtask] = []
     for t, phase in enumerate(phases):
-        if out and out[-1].text == by_phase.get(phase, sentences[0]) and out[-1].end == t:
+        text = next(s for start, s in reversed(timeline) if start <= t)[phase]
+        if out and out[-1].text == text and out[-1].end == t:
             out[-1].end = t + 1
         else:
-            out.append(Subtask(start=t, end=t + 1, text=by_phase.get(phase, sentences[0])))
+            out.append(Subtask(start=t, end=t + 1, text=text))
     return out
 
 

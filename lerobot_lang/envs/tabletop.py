@@ -75,7 +75,7 @@ class LangTabletopEnv(gym.Env):
         self.cup_index = self.task_spec.target_index if self.task in ("pick", "pick_pour") else int(rng.choice(self.sim.cup_indices))
         self.t = 0
         self.events: list[tuple[int, str]] = []
-        self.interjections: list[tuple[int, str]] = []
+        self.interjections: list[tuple[int, str, object]] = []  # (frame, sentence, new TaskSpec)
         self._init_latches()
         if self.task == "pour":
             self._start_with_cup_in_hand()
@@ -210,7 +210,7 @@ class LangTabletopEnv(gym.Env):
         if self.task in ("pick", "pick_pour"):
             self.cup_index = self.task_spec.target_index
         self.task_description = interjection_sentence(self.task_spec, self.scene, self.np_random, self.protocol.vocabulary)
-        self.interjections.append((self.t, self.task_description))
+        self.interjections.append((self.t, self.task_description, self.task_spec))
 
     def _current_target(self) -> int:
         if self.task == "pick_pour" and self.pick_done:
