@@ -157,3 +157,23 @@ def test_pour_amounts_differ_and_land_in_the_bowl():
         assert info["is_success"] and info["balls_in_target"] > 0.5 * info["balls_dropped"]
         env.close()
     assert 0 < counts["little"] < counts["all"]
+
+
+def test_env_records_seeded_episodes_for_metrics(tmp_path):
+    from lerobot_lang.envs.recording import read_episodes
+
+    env = LangTabletopEnv("pick", record_dir=str(tmp_path), terminate_on_success=False)
+    for seed in (3, None, 4):
+        env.reset(seed=seed)
+        expert = ExpertController(env)
+        for _ in range(5 if seed == 4 else 200):
+            if expert.done:
+                break
+            env.step(expert.act()[0])
+    env.close()
+    episodes = read_episodes(tmp_path)
+    assert [e["seed"] for e in episodes] == [3, 4]  # the unseeded auto-reset episode is not written
+    first = episodes[0]
+    assert first["success"] and first["length"] == len(first["joints"]) == len(first["infos"])
+    assert first["spec"]["target_index"] == first["infos"][-1]["target_index"] and len(first["tcp"][0]) == 3
+    assert episodes[1]["length"] == 5 and not episodes[1]["success"]

@@ -46,6 +46,9 @@ class LangTabletopEnvConfig(EnvConfig):
     """Protocol: the command changes to another target mid-episode."""
     terminate_on_success: bool = True
     """End the episode at the first successful step."""
+    record_dir: str | None = None
+    """If set, every env process appends one JSON line per seeded episode (infos, joints, TCP path) to
+    ``<record_dir>/episodes-<pid>.jsonl``, for LP's metrics (``lerobot_lang.envs.recording``)."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -91,5 +94,6 @@ class LangTabletopEnvConfig(EnvConfig):
             "cameras": ("top", "front") if self.front_camera else ("top",),
             "protocol": self.protocol.to_dict(),
             "terminate_on_success": self.terminate_on_success,
+            "record_dir": self.record_dir,
             "max_episode_steps": self.episode_length or MAX_EPISODE_STEPS[self.task],
         }

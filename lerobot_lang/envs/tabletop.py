@@ -16,6 +16,7 @@ from gymnasium import spaces
 
 from lerobot_lang.envs import scene as sc
 from lerobot_lang.envs.protocols import Protocol
+from lerobot_lang.envs.recording import EpisodeRecorder
 from lerobot_lang.envs.sim import GRASP_CLOSURE, JOINT_LIMITS, N_DETECTIONS, PhysicsUnstable, TabletopSim
 from lerobot_lang.language import generate_sentence, interjection_sentence, make_spec
 
@@ -33,7 +34,7 @@ class LangTabletopEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": ENV_FPS}
 
     def __init__(self, task: str = "pick", camera_size=(128, 128), cameras=("top",), protocol: Protocol | dict | None = None,
-                 render_mode: str = "rgb_array", terminate_on_success: bool = True):
+                 render_mode: str = "rgb_array", terminate_on_success: bool = True, record_dir: str | None = None):
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
         self.task = task
@@ -50,6 +51,7 @@ class LangTabletopEnv(gym.Env):
         })
         self.action_space = spaces.Box(JOINT_LIMITS[:, 0].astype(np.float32), JOINT_LIMITS[:, 1].astype(np.float32), dtype=np.float32)
         self.sim: TabletopSim | None = None
+        self.recorder = EpisodeRecorder(record_dir) if record_dir else None
         self.task_description = ""
         self.task_spec = None
 
@@ -81,7 +83,13 @@ class LangTabletopEnv(gym.Env):
             self._start_with_cup_in_hand()
         self._schedule_events(rng)
         self.start_xy = {k: self.sim.object_pos(k)[:2].copy() for k in range(len(layout.objects))}
+        if self.recorder:
+            self.recorder.start(seed, self.task, self.protocol.to_dict(), self.task_description, self._spec_record())
         return self._observation(), self._info(False)
+
+    def _spec_record(self) -> dict:
+        """The task spec plus the scene, as the metrics need them."""
+        return self.task_spec.to_dict() | {"cup_index": int(self.cup_index), "scene": [o.to_dict() for o in self.scene]}
 
     def _candidates(self, layout: sc.SceneLayout) -> list[int]:
         """Objects that can be this task's target (for push: only those whose push stays in reach)."""
@@ -136,7 +144,10 @@ class LangTabletopEnv(gym.Env):
         self._update_latches()
         success = self._success()
         obs = self._observation()
-        return obs, float(success), bool(success and self.terminate_on_success), False, self._info(success)
+        info = self._info(success)
+        if self.recorder:
+            self.recorder.step(obs["agent_pos"][:6], self.sim.tcp(), info)
+        return obs, float(success), bool(success and self.terminate_on_success), False, info
 
     def _validate_action(self, action) -> np.ndarray:
         a = np.asarray(action, dtype=np.float64).reshape(-1)
@@ -211,6 +222,8 @@ class LangTabletopEnv(gym.Env):
             self.cup_index = self.task_spec.target_index
         self.task_description = interjection_sentence(self.task_spec, self.scene, self.np_random, self.protocol.vocabulary)
         self.interjections.append((self.t, self.task_description, self.task_spec))
+        if self.recorder:
+            self.recorder.interjection(self.t, self.task_description, self._spec_record())
 
     def _current_target(self) -> int:
         if self.task == "pick_pour" and self.pick_done:
@@ -301,6 +314,8 @@ class LangTabletopEnv(gym.Env):
         return self.sim.render("top") if self.sim is not None else np.zeros((*self.camera_size, 3), np.uint8)
 
     def close(self):
+        if self.recorder:
+            self.recorder.flush()
         if self.sim is not None:
             self.sim.close()
             self.sim = None

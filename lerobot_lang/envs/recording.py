@@ -1,0 +1,73 @@
+"""Per-episode rollout summaries written by the env itself, so that metrics work under lerobot-eval.
+
+``lerobot-eval`` only returns rewards and successes; LP's metrics need more (balls per bowl, the
+closest object at grasp time, the executed joints, the TCP path). With ``record_dir`` set, each env
+process appends one JSON line per finished episode to ``<record_dir>/episodes-<pid>.jsonl``.
+
+Only episodes started by an explicit ``reset(seed=...)`` are written: lerobot-eval seeds every
+batch of rollouts, and the unseeded auto-resets that follow a finished episode are discarded by
+lerobot-eval too. An episode is flushed at the next reset and at ``close()``.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+
+SUMMARY_KEYS = ("grasped", "balls_dropped", "balls_in_target", "tcp_to_target", "closest_at_grasp",
+                "closest_at_drop", "target_index", "pick_done", "physics_unstable")
+
+
+class EpisodeRecorder:
+    """Collects one episode's trajectory and infos; writes it as a JSON line when the episode ends."""
+
+    def __init__(self, record_dir: str | os.PathLike):
+        self.dir = Path(record_dir)
+        self.dir.mkdir(parents=True, exist_ok=True)
+        self.path = self.dir / f"episodes-{os.getpid()}.jsonl"
+        self.current: dict | None = None
+
+    def start(self, seed: int | None, task: str, protocol: dict, sentence: str, spec: dict) -> None:
+        self.flush()
+        if seed is None:
+            return
+        self.current = {"seed": int(seed), "task": task, "protocol": protocol, "sentence": sentence, "spec": spec,
+                        "interjections": [], "joints": [], "tcp": [], "successes": [], "infos": []}
+
+    def step(self, joints: np.ndarray, tcp: np.ndarray, info: dict) -> None:
+        if self.current is None:
+            return
+        self.current["joints"].append(np.round(np.asarray(joints, dtype=float), 5).tolist())
+        self.current["tcp"].append(np.round(np.asarray(tcp, dtype=float), 5).tolist())
+        self.current["successes"].append(bool(info["is_success"]))
+        self.current["infos"].append({k: _plain(info[k]) for k in SUMMARY_KEYS})
+
+    def interjection(self, frame: int, sentence: str, spec: dict) -> None:
+        if self.current is not None:
+            self.current["interjections"].append({"frame": int(frame), "text": sentence, "spec": spec})
+
+    def flush(self) -> None:
+        if self.current is not None and self.current["joints"]:
+            episode = self.current | {"success": any(self.current["successes"]), "length": len(self.current["joints"])}
+            with open(self.path, "a") as f:
+                f.write(json.dumps(episode) + "\n")
+        self.current = None
+
+
+def read_episodes(record_dir: str | os.PathLike) -> list[dict]:
+    """All recorded episodes under ``record_dir``, sorted by seed."""
+    rows = []
+    for path in sorted(Path(record_dir).glob("episodes-*.jsonl")):
+        rows += [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
+    return sorted(rows, key=lambda r: r["seed"])
+
+
+def _plain(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, np.generic):
+        return v.item()
+    return v
