@@ -177,3 +177,17 @@ def test_env_records_seeded_episodes_for_metrics(tmp_path):
     assert first["success"] and first["length"] == len(first["joints"]) == len(first["infos"])
     assert first["spec"]["target_index"] == first["infos"][-1]["target_index"] and len(first["tcp"][0]) == 3
     assert episodes[1]["length"] == 5 and not episodes[1]["success"]
+
+
+def test_pick_pour_subtask_commands_switch_after_the_pick():
+    env = LangTabletopEnv("pick_pour", subtask_commands=True, terminate_on_success=False)
+    env.reset(seed=0)
+    first = env.task_description
+    assert parse_command(first, env.scene).action == "pick"
+    expert = ExpertController(env)
+    while not env.pick_done:
+        env.step(expert.act()[0])
+    second = env.task_description
+    assert parse_command(second, env.scene).action == "pour"
+    assert parse_command(second, env.scene).target_index == env.task_spec.bowl_index
+    env.close()

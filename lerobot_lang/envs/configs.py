@@ -46,6 +46,9 @@ class LangTabletopEnvConfig(EnvConfig):
     """Protocol: the command changes to another target mid-episode."""
     terminate_on_success: bool = True
     """End the episode at the first successful step."""
+    subtask_commands: bool = False
+    """pick_pour only: give LP's two commands in turn (the pick sentence, then the pour sentence once
+    the cup is picked) instead of one combined sentence."""
     record_dir: str | None = None
     """If set, every env process appends one JSON line per seeded episode (infos, joints, TCP path) to
     ``<record_dir>/episodes-<pid>.jsonl``, for LP's metrics (``lerobot_lang.envs.recording``)."""
@@ -95,5 +98,6 @@ class LangTabletopEnvConfig(EnvConfig):
             "protocol": self.protocol.to_dict(),
             "terminate_on_success": self.terminate_on_success,
             "record_dir": self.record_dir,
+            "subtask_commands": self.subtask_commands,
             "max_episode_steps": self.episode_length or MAX_EPISODE_STEPS[self.task],
         }

@@ -18,7 +18,7 @@ from lerobot_lang.envs import scene as sc
 from lerobot_lang.envs.protocols import Protocol
 from lerobot_lang.envs.recording import EpisodeRecorder
 from lerobot_lang.envs.sim import GRASP_CLOSURE, JOINT_LIMITS, N_DETECTIONS, PhysicsUnstable, TabletopSim
-from lerobot_lang.language import generate_sentence, interjection_sentence, make_spec
+from lerobot_lang.language import generate_sentence, interjection_sentence, make_spec, subtask_sentences
 
 TASKS = ("pick", "pour", "pick_pour", "push")
 ENV_FPS = sc.CONTROL_HZ
@@ -34,7 +34,8 @@ class LangTabletopEnv(gym.Env):
     metadata = {"render_modes": ["rgb_array"], "render_fps": ENV_FPS}
 
     def __init__(self, task: str = "pick", camera_size=(128, 128), cameras=("top",), protocol: Protocol | dict | None = None,
-                 render_mode: str = "rgb_array", terminate_on_success: bool = True, record_dir: str | None = None):
+                 render_mode: str = "rgb_array", terminate_on_success: bool = True, record_dir: str | None = None,
+                 subtask_commands: bool = False):
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
         self.task = task
@@ -43,6 +44,9 @@ class LangTabletopEnv(gym.Env):
         self.protocol = protocol if isinstance(protocol, Protocol) else Protocol(**(protocol or {}))
         self.render_mode = render_mode
         self.terminate_on_success = terminate_on_success
+        # LP's evaluation gives a pick_pour task as two commands: the pick sentence, then, once the
+        # cup is picked, the pour sentence (facts §1.8 "Sequential").
+        self.subtask_commands = subtask_commands and task == "pick_pour"
         h, w = self.camera_size
         self.observation_space = spaces.Dict({
             "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
@@ -72,6 +76,9 @@ class LangTabletopEnv(gym.Env):
         self.scene = layout.specs
         self.task_spec = make_spec(self.task, self.scene, rng, target_index=int(rng.choice(candidates)))
         self.task_description = generate_sentence(self.task_spec, self.scene, rng, self.protocol.vocabulary)
+        if self.subtask_commands:
+            self.phase_sentences = subtask_sentences(self.task_spec, self.scene, rng, self.protocol.vocabulary)
+            self.task_description = self.phase_sentences[0]
         self.home = home_joints()
         self.sim.set_arm(self.home)
         self.cup_index = self.task_spec.target_index if self.task in ("pick", "pick_pour") else int(rng.choice(self.sim.cup_indices))
@@ -237,6 +244,8 @@ class LangTabletopEnv(gym.Env):
         self._last_gripper = s.gripper
         if self.task in ("pick", "pick_pour") and not self.pick_done:
             self.pick_done = self._picked()
+            if self.pick_done and self.subtask_commands:
+                self.task_description = self.phase_sentences[1]
         out_of_cups = ~s.balls_in_cups()
         if self.closest_at_drop is None and out_of_cups.any():
             # LP takes the closest object at the first ball drop; we measure it from that first ball
