@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-SUMMARY_KEYS = ("grasped", "balls_dropped", "balls_in_target", "tcp_to_target", "closest_at_grasp",
+SUMMARY_KEYS = ("grasped", "balls_dropped", "balls_in_target", "tcp_to_target", "lp_distance_xy", "closest_at_grasp",
                 "closest_at_drop", "target_index", "pick_done", "physics_unstable")
 
 

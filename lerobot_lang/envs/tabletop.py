@@ -111,6 +111,7 @@ class LangTabletopEnv(gym.Env):
     def _init_latches(self) -> None:
         self.closest_at_grasp: int | None = None
         self.closest_at_drop: int | None = None
+        self.drop_xy: np.ndarray | None = None
         self.pick_done = False
         self.physics_unstable = False
         self._last_gripper = self.sim.gripper
@@ -252,6 +253,7 @@ class LangTabletopEnv(gym.Env):
             # (the cup's mouth), as our pour holds the grasp point beside the bowl.
             first_ball = s.ball_positions()[np.flatnonzero(out_of_cups)[0]]
             self.closest_at_drop = s.closest_object(exclude=s.held, point=first_ball)
+            self.drop_xy = first_ball[:2].copy()
 
     # ------------------------------------------------------------------------------ success
     def _picked(self) -> bool:
@@ -311,6 +313,7 @@ class LangTabletopEnv(gym.Env):
             "balls_dropped": dropped,
             "balls_in_target": in_target,
             "tcp_to_target": float(np.linalg.norm(s.tcp() - s.object_pos(target))),
+            "lp_distance_xy": self._lp_distance_xy(target),
             "closest_object": s.closest_object(exclude=s.held),
             "closest_at_grasp": -1 if self.closest_at_grasp is None else self.closest_at_grasp,
             "closest_at_drop": -1 if self.closest_at_drop is None else self.closest_at_drop,
@@ -318,6 +321,13 @@ class LangTabletopEnv(gym.Env):
             "pick_done": bool(self.pick_done),
             "physics_unstable": bool(self.physics_unstable),
         }
+
+    def _lp_distance_xy(self, target: int) -> float:
+        """LP's Dst distance (m, table plane): from the TCP (pick, push) or, once a ball fell, from the
+        first dropped ball (pour: where the pour went) to the target's centre."""
+        pouring = self.task == "pour" or (self.task == "pick_pour" and self.pick_done)
+        point = self.drop_xy if pouring and self.drop_xy is not None else self.sim.tcp()[:2]
+        return float(np.linalg.norm(point - self.sim.object_pos(target)[:2]))
 
     def render(self):
         return self.sim.render("top") if self.sim is not None else np.zeros((*self.camera_size, 3), np.uint8)
