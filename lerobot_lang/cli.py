@@ -269,5 +269,59 @@ print(LeRobotDataset("{repo_id}", root="{report.out}", video_backend="pyav"))'
     return 0
 
 
-COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_demo, add_build, add_viz]
+# ---------------------------------------------------------------- bench
+
+
+BENCH_PROTOCOLS = ("benign", "heldout", "illumination", "disturbance", "interjection", "clutter")
+BENCH_EXAMPLES = """\
+examples:
+  lerobot-lang bench lp --policy outputs/train/lp/checkpoints/last/pretrained_model --out outputs/bench/lp
+  lerobot-lang bench lp --policy CKPT --out DIR --protocols benign,heldout --episodes 20 --policy-arg=--policy.mc_samples=50
+
+For each protocol it runs lerobot-eval (with --env.record_dir) and writes DIR/results.{md,json,png}
+with LP's metrics beside the LP paper's numbers.
+"""
+
+
+def add_bench(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "bench", help="score a policy under the lang_tabletop protocols with LP's metrics",
+        description="Run lerobot-eval over lang_tabletop protocols and tabulate LanguagePolicies' metrics\n"
+        "(Pick, Pour, Seq, Dtc, PIn, QDif, MAE, Dst, per-feature pour success) beside the paper's.",
+        epilog=BENCH_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("suite", choices=["lp"], help="the metric suite (lp: LanguagePolicies')")
+    parser.add_argument("--policy", required=True, type=Path, metavar="CKPT", help="a pretrained_model folder")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="where results and eval runs go")
+    parser.add_argument("--protocols", default="benign,heldout,illumination,disturbance,interjection",
+                        help=f"comma-separated, from {','.join(BENCH_PROTOCOLS)}")
+    parser.add_argument("--task", default="pick_pour", choices=["pick", "pour", "pick_pour"])
+    parser.add_argument("--episodes", type=int, default=100, help="test scenes per protocol (default 100)")
+    parser.add_argument("--batch-size", type=int, default=2, help="parallel envs in lerobot-eval (default 2)")
+    parser.add_argument("--policy-arg", action="append", default=[], metavar="ARG",
+                        help="extra lerobot-eval argument, e.g. --policy-arg=--policy.mc_samples=50 (repeatable)")
+    parser.set_defaults(run=run_bench)
+
+
+def run_bench(args: argparse.Namespace) -> int:
+    protocols = [p.strip() for p in args.protocols.split(",") if p.strip()]
+    unknown = sorted(set(protocols) - set(BENCH_PROTOCOLS))
+    if unknown or not protocols:
+        raise UsageError(f"unknown protocol(s) {unknown or protocols}; choose from {', '.join(BENCH_PROTOCOLS)}")
+    if args.episodes < 1 or args.batch_size < 1:
+        raise UsageError("--episodes and --batch-size must be at least 1")
+    if not (args.policy / "config.json").is_file():
+        raise UsageError(f"{args.policy} is not a pretrained_model folder (no config.json)")
+    from lerobot_lang.bench import bench_lp
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    tables = bench_lp(args.policy, args.out, protocols, args.task, args.episodes, args.batch_size, args.policy_arg,
+                      command="lerobot-lang " + " ".join(sys.argv[1:]))
+    for name, table in tables.items():
+        print(f"{name:>12}: success {table['success']:.2f}  Pick {table['Pick']:.2f}  Pour {table['Pour']:.2f}  "
+              f"Seq {table['Seq']:.2f}  ({table['episodes']} episodes)")
+    print(f"tables: {(args.out / 'results.md').resolve()}  chart: {(args.out / 'results.png').resolve()}")
+    return 0
+
+
+COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_demo, add_build, add_viz, add_bench]
 BUILD_SOURCES: list[Callable[[argparse._SubParsersAction], None]] = [add_build_sim]

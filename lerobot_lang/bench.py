@@ -1,0 +1,161 @@
+"""``lerobot-lang bench lp``: a policy under each lang_tabletop protocol, scored with LP's metrics.
+
+For every protocol it runs unmodified ``lerobot-eval`` in a subprocess with ``--env.record_dir``
+(the env writes one JSON line per seeded episode: infos, joints, TCP path, see
+``lerobot_lang.envs.recording``), then turns the recorded episodes into LP interactions (a
+``pick_pour`` episode is a pick and a pour, as LP's sequential evaluation) and writes
+``results.json``, ``results.md`` (ours beside the LP paper) and ``results.png`` (bar chart).
+
+MAE needs LP's "planned" trajectory: the scripted expert's joint targets on the same scene (same
+seed), split at the expert's pick/pour boundary. The executed trajectory is the measured joints.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lang.metrics import LP_PAPER, METRICS, from_env_infos, lp_table
+
+PROTOCOLS: dict[str, list[str]] = {
+    "benign": [],
+    "heldout": ["--env.vocabulary=heldout"],
+    "illumination": ["--env.illumination=true"],
+    "disturbance": ["--env.disturbance=move"],
+    "interjection": ["--env.interjection=true"],
+    "clutter": ["--env.clutter=2"],
+}
+PROTOCOL_OF = {"benign": {}, "heldout": {"vocabulary": "heldout"}, "illumination": {"illumination": True},
+               "disturbance": {"disturbance": "move"}, "interjection": {"interjection": True}, "clutter": {"clutter": 2}}
+# LP's generalisation numbers (facts §1.9): Seq on new users' sentences, task completion under lighting.
+PAPER_BY_PROTOCOL = {"benign": LP_PAPER, "heldout": {"Seq": 0.64, "Pour": 0.69, "Pick": 0.93}, "illumination": {"Seq": 0.62}}
+EVAL_SEED = 100_000  # test scenes: far from the builder's hashed expert seeds
+
+
+def eval_command(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,
+                 policy_args: list[str]) -> list[str]:
+    bin_dir = Path(sys.executable).parent
+    return [str(bin_dir / "lerobot-eval"), f"--policy.path={policy}", "--policy.device=cpu", *policy_args,
+            "--env.type=lang_tabletop", f"--env.task={task}", f"--env.record_dir={out / 'records'}",
+            *(["--env.subtask_commands=true"] if task == "pick_pour" else []), *PROTOCOLS[protocol],
+            f"--eval.n_episodes={episodes}", f"--eval.batch_size={batch_size}", f"--seed={EVAL_SEED}",
+            f"--output_dir={out / 'eval'}"]
+
+
+def run_protocol(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,
+                 policy_args: list[str]) -> None:
+    cmd = eval_command(policy, protocol, task, episodes, batch_size, out, policy_args)
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    (out / "lerobot_eval.log").write_text(result.stdout + result.stderr)
+    if result.returncode != 0:
+        raise RuntimeError(f"lerobot-eval failed for protocol {protocol!r} (log: {out / 'lerobot_eval.log'}):\n"
+                           + result.stderr[-2000:])
+
+
+def expert_plan(task: str, seed: int, protocol: dict) -> dict[str, np.ndarray]:
+    """The scripted expert's joint targets on the same scene, per LP phase (LP's planned trajectory)."""
+    from lerobot_lang.envs.protocols import Protocol
+    from lerobot_lang.envs.rollout import collect_episode
+
+    rec = collect_episode(task, seed, camera_size=(32, 32), protocol=Protocol(**protocol))
+    joints = rec.frames["action"][:, :6]
+    if task != "pick_pour":
+        return {task: joints}
+    boundary = next((s.start for s in rec.subtasks if s.start > 0), len(joints))
+    return {"pick": joints[:boundary], "pour": joints[boundary:]}
+
+
+def interactions(episode: dict, planned: dict[str, np.ndarray]) -> list:
+    """LP interactions of one recorded episode (pick_pour: the pick half, then the pour half)."""
+    task, infos, joints = episode["task"], episode["infos"], np.asarray(episode["joints"])
+    for info, ok in zip(infos, episode["successes"], strict=True):
+        info["is_success"] = ok
+    task_id = f"{task}-{episode['seed']}"
+    if task == "pick_pour":
+        split = next((t for t, i in enumerate(infos) if i["pick_done"]), len(infos) - 1) + 1
+        halves = {"pick": (infos[:split], joints[:split]), "pour": (infos[split - 1:], joints[split - 1:])}
+        return [from_env_infos(kind, part_infos, episode["spec"], planned.get(kind), part_joints, task_id=task_id)
+                for kind, (part_infos, part_joints) in halves.items()]
+    if task in ("pick", "pour"):
+        return [from_env_infos(task, infos, episode["spec"], planned.get(task), joints, task_id=task_id)]
+    raise ValueError(f"LP's metrics cover pick, pour and pick_pour, not {task!r}")
+
+
+def score_records(record_dir: Path, protocol: str) -> dict:
+    from lerobot_lang.envs.recording import read_episodes
+
+    episodes = read_episodes(record_dir)
+    results = []
+    for ep in episodes:
+        results += interactions(ep, expert_plan(ep["task"], ep["seed"], PROTOCOL_OF[protocol]))
+    table = lp_table(results)
+    table["episodes"] = len(episodes)
+    table["success"] = float(np.mean([ep["success"] for ep in episodes])) if episodes else math.nan
+    return table
+
+
+def write_reports(tables: dict[str, dict], out: Path, command: str) -> None:
+    (out / "results.json").write_text(json.dumps({"command": command, "protocols": tables,
+                                                  "paper": PAPER_BY_PROTOCOL}, indent=1, default=float))
+    (out / "results.md").write_text(markdown_table(tables, command))
+    bar_chart(tables, out / "results.png")
+
+
+def markdown_table(tables: dict[str, dict], command: str) -> str:
+    cols = list(tables)
+    lines = [f"`{command}`", "", "| metric | " + " | ".join(f"{c} (ours) | {c} (LP paper)" for c in cols) + " |",
+             "|---|" + "---:|---:|" * len(cols)]
+    for key in ("episodes", "success", *METRICS):
+        cells = []
+        for c in cols:
+            cells += [_fmt(tables[c].get(key)), _fmt(PAPER_BY_PROTOCOL.get(c, {}).get(key))]
+        lines.append(f"| {key} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
+
+
+def _fmt(v) -> str:
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        return "–"
+    return str(v) if isinstance(v, int) else f"{v:.2f}"
+
+
+def bar_chart(tables: dict[str, dict], path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    keys = ["Pick", "Pour", "Seq", "Dtc", "PIn"]
+    fig, ax = plt.subplots(figsize=(1.6 + 1.4 * len(keys), 3.6))
+    width = 0.8 / (len(tables) + 1)
+    for i, (name, table) in enumerate(tables.items()):
+        ax.bar(np.arange(len(keys)) + i * width, [table.get(k, np.nan) for k in keys], width, label=name)
+    ax.bar(np.arange(len(keys)) + len(tables) * width, [LP_PAPER[k] for k in keys], width, label="LP paper", color="0.6")
+    ax.set_xticks(np.arange(len(keys)) + 0.4 - width / 2, keys)
+    ax.set_ylim(0, 1.05)
+    ax.set_ylabel("rate")
+    ax.legend(fontsize=7, ncol=2)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def bench_lp(policy: Path, out: Path, protocols: list[str], task: str, episodes: int, batch_size: int,
+             policy_args: list[str], command: str) -> dict[str, dict]:
+    from tqdm import tqdm
+
+    tables = {}
+    for protocol in tqdm(protocols, desc="protocols", unit="protocol"):
+        proto_out = out / protocol
+        proto_out.mkdir(parents=True, exist_ok=True)
+        for old in (proto_out / "records").glob("episodes-*.jsonl"):
+            old.unlink()
+        run_protocol(policy, protocol, task, episodes, batch_size, proto_out, policy_args)
+        tables[protocol] = score_records(proto_out / "records", protocol)
+    write_reports(tables, out, command)
+    return tables

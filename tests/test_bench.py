@@ -1,0 +1,41 @@
+"""`lerobot-lang bench lp`: recorded episodes -> LP interactions -> tables; the expert scores perfectly."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+from lerobot_lang.bench import markdown_table, score_records, write_reports
+from lerobot_lang.envs import LangTabletopEnv
+from lerobot_lang.envs.expert import ExpertController
+
+CLI = Path(sys.executable).parent / "lerobot-lang"
+
+
+def record_expert_episodes(record_dir: Path, task: str, seeds) -> None:
+    env = LangTabletopEnv(task, record_dir=str(record_dir), terminate_on_success=False, subtask_commands=True)
+    for seed in seeds:
+        env.reset(seed=seed)
+        expert = ExpertController(env)
+        while not expert.done:
+            env.step(expert.act()[0])
+    env.close()
+
+
+def test_the_scripted_expert_scores_perfectly_on_lp_metrics(tmp_path):
+    record_expert_episodes(tmp_path / "records", "pick_pour", seeds=(1, 2))
+    table = score_records(tmp_path / "records", "benign")
+    assert table["episodes"] == 2
+    assert table["Pick"] == table["Pour"] == table["Seq"] == table["Dtc"] == 1.0
+    assert table["PIn"] > 0.5 and table["MAE"] < 0.05 and table["Dst"] < 10.0
+    write_reports({"benign": table}, tmp_path, command="test")
+    saved = json.loads((tmp_path / "results.json").read_text())
+    assert saved["protocols"]["benign"]["Seq"] == 1.0 and (tmp_path / "results.png").stat().st_size > 0
+    assert "| Seq | 1.00 | 0.84 |" in markdown_table({"benign": table}, "test")
+
+
+def test_bench_rejects_bad_input(tmp_path):
+    for extra, message in ((["--protocols", "storm"], "unknown protocol"), ([], "not a pretrained_model")):
+        result = subprocess.run([str(CLI), "bench", "lp", "--policy", str(tmp_path), "--out", str(tmp_path / "o"), *extra],
+                                capture_output=True, text=True)
+        assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1
