@@ -5,6 +5,8 @@ For every protocol it runs unmodified ``lerobot-eval`` in a subprocess with ``--
 ``lerobot_lang.envs.recording``), then turns the recorded episodes into LP interactions (a
 ``pick_pour`` episode is a pick and a pour, as LP's sequential evaluation) and writes
 ``results.json``, ``results.md`` (ours beside the LP paper) and ``results.png`` (bar chart).
+With ``subtask_commands`` a pick_pour episode is given as LP's two commands (pick, then pour);
+otherwise as the one combined sentence the sim datasets are built with.
 
 MAE needs LP's "planned" trajectory: the scripted expert's joint targets on the same scene (same
 seed), split at the expert's pick/pour boundary. The executed trajectory is the measured joints.
@@ -38,18 +40,18 @@ EVAL_SEED = 100_000  # test scenes: far from the builder's hashed expert seeds
 
 
 def eval_command(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,
-                 policy_args: list[str]) -> list[str]:
+                 policy_args: list[str], subtask_commands: bool = False) -> list[str]:
     bin_dir = Path(sys.executable).parent
     return [str(bin_dir / "lerobot-eval"), f"--policy.path={policy}", "--policy.device=cpu", *policy_args,
             "--env.type=lang_tabletop", f"--env.task={task}", f"--env.record_dir={out / 'records'}",
-            *(["--env.subtask_commands=true"] if task == "pick_pour" else []), *PROTOCOLS[protocol],
+            *(["--env.subtask_commands=true"] if subtask_commands else []), *PROTOCOLS[protocol],
             f"--eval.n_episodes={episodes}", f"--eval.batch_size={batch_size}", f"--seed={EVAL_SEED}",
             f"--output_dir={out / 'eval'}"]
 
 
 def run_protocol(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,
-                 policy_args: list[str]) -> None:
-    cmd = eval_command(policy, protocol, task, episodes, batch_size, out, policy_args)
+                 policy_args: list[str], subtask_commands: bool = False) -> None:
+    cmd = eval_command(policy, protocol, task, episodes, batch_size, out, policy_args, subtask_commands)
     result = subprocess.run(cmd, capture_output=True, text=True)
     (out / "lerobot_eval.log").write_text(result.stdout + result.stderr)
     if result.returncode != 0:
@@ -146,7 +148,7 @@ def bar_chart(tables: dict[str, dict], path: Path) -> None:
 
 
 def bench_lp(policy: Path, out: Path, protocols: list[str], task: str, episodes: int, batch_size: int,
-             policy_args: list[str], command: str) -> dict[str, dict]:
+             policy_args: list[str], command: str, subtask_commands: bool = False) -> dict[str, dict]:
     from tqdm import tqdm
 
     tables = {}
@@ -155,7 +157,7 @@ def bench_lp(policy: Path, out: Path, protocols: list[str], task: str, episodes:
         proto_out.mkdir(parents=True, exist_ok=True)
         for old in (proto_out / "records").glob("episodes-*.jsonl"):
             old.unlink()
-        run_protocol(policy, protocol, task, episodes, batch_size, proto_out, policy_args)
+        run_protocol(policy, protocol, task, episodes, batch_size, proto_out, policy_args, subtask_commands)
         tables[protocol] = score_records(proto_out / "records", protocol)
     write_reports(tables, out, command)
     return tables

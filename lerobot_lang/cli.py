@@ -297,6 +297,8 @@ def add_bench(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--task", default="pick_pour", choices=["pick", "pour", "pick_pour"])
     parser.add_argument("--episodes", type=int, default=100, help="test scenes per protocol (default 100)")
     parser.add_argument("--batch-size", type=int, default=2, help="parallel envs in lerobot-eval (default 2)")
+    parser.add_argument("--subtask-commands", action="store_true",
+                        help="pick_pour: give LP's two commands in turn (pick, then pour) instead of one sentence")
     parser.add_argument("--policy-arg", action="append", default=[], metavar="ARG",
                         help="extra lerobot-eval argument, e.g. --policy-arg=--policy.mc_samples=50 (repeatable)")
     parser.set_defaults(run=run_bench)
@@ -315,7 +317,7 @@ def run_bench(args: argparse.Namespace) -> int:
 
     args.out.mkdir(parents=True, exist_ok=True)
     tables = bench_lp(args.policy, args.out, protocols, args.task, args.episodes, args.batch_size, args.policy_arg,
-                      command="lerobot-lang " + " ".join(sys.argv[1:]))
+                      command="lerobot-lang " + " ".join(sys.argv[1:]), subtask_commands=args.subtask_commands)
     for name, table in tables.items():
         print(f"{name:>12}: success {table['success']:.2f}  Pick {table['Pick']:.2f}  Pour {table['Pour']:.2f}  "
               f"Seq {table['Seq']:.2f}  ({table['episodes']} episodes)")
