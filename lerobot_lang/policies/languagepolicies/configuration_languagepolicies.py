@@ -1,0 +1,200 @@
+"""Configuration of the LanguagePolicies policy (``--policy.type=languagepolicies``).
+
+A PyTorch port of Stepputtis et al., NeurIPS 2020 (``ir-lab/LanguagePolicies``), with the
+adaptive variant of seed 002. Numbers marked "LP" are the shipped code's (seed-systems-facts §1.2-1.5).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+from lerobot.utils.constants import OBS_STATE
+
+OBS_OBJECTS = "observation.objects"  # the lang_tabletop env's and the datasets' detection rows
+TEXT_ENCODERS = ("minilm", "glove", "learned")
+
+
+@PreTrainedConfig.register_subclass("languagepolicies")
+@dataclass
+class LanguagePoliciesConfig(PreTrainedConfig):
+    """LanguagePolicies: sentence + detections -> attention -> a motor-primitive controller.
+
+    Inputs: ``observation.state`` (joints + gripper, min-max normalised), ``observation.objects``
+    (N detection rows ``[class_id, ymin, xmin, ymax, xmax]``, not normalised, as LP) and the batch's
+    ``task`` sentence. Output: the next normalised joint state, executed as the action. Camera
+    images are ignored (the detections stand in for LP's offline Faster R-CNN).
+
+    Whole-episode training under unmodified ``lerobot-train``: the policy reads the dataset's data
+    parquet files and ``meta/lerobot_lang/episodes.jsonl`` (given ``dataset_meta``) into an episode
+    cache; every sampled frame only contributes its ``episode_index``, and ``forward`` trains on that
+    whole episode from its start (LP trains on whole trajectories, §1.6). lerobot samples frames
+    uniformly, so episodes are drawn in proportion to their length (LP draws them uniformly).
+
+    Normalisation: one min-max range per dimension shared by ``observation.state`` and ``action``
+    (LP normalises inputs and targets with one table, §1.6), widened to ``min_norm_range`` where a
+    joint never moves (see ``processor_languagepolicies.lp_minmax_stats``). lerobot's MIN_MAX maps
+    to [-1, 1]; any affine rescaling of the targets is absorbed by the linear basis weights.
+    """
+
+    # Input / output structure.
+    n_obs_steps: int = 1
+    """One observation per step (the controller's GRU carries the history)."""
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.MIN_MAX,
+        }
+    )
+    """LP min-max for state and action; images unused. ``observation.objects`` is typed STATE by
+    lerobot but the processor leaves it raw (``normalize_observation_keys``)."""
+
+    # Language.
+    text_encoder: str = "minilm"
+    """Word embeddings: "minilm" (frozen all-MiniLM-L6-v2 token table, 384-d, WordPiece), "glove"
+    (LP's frozen GloVe-50 from ``glove_path``) or "learned" (an embedding over our vocabulary).
+    Frozen tables are re-read from their source at init and are not stored in the checkpoint."""
+    glove_path: str | None = None
+    """GloVe text file (``word v1 ... v50`` per line, e.g. glove.6B.50d.txt); needed for "glove",
+    at training and at evaluation time."""
+    glove_max_words: int = 300_000
+    """LP loads only the first 300,000 GloVe lines (§1.1)."""
+    learned_embedding_dim: int = 50
+    """Width of the "learned" embedding (50 = GloVe's)."""
+    max_tokens: int = 15
+    """Tokens per sentence, LP's 15; longer sentences are truncated. Our pick_pour commands reach
+    20 WordPiece tokens (18 words): raise it (e.g. 24) for pick_pour."""
+    language_units: int = 32
+    """GRU width of the sentence encoder (LP 32)."""
+
+    # Perception and controller (LP sizes, §1.2).
+    attention_units: int = 64
+    """Top-down attention width (LP 64)."""
+    controller_units: int = 32
+    """GRUCell width of the feedback controller (LP 32)."""
+    n_basis: int = 11
+    """Gaussian basis functions per joint (LP 11)."""
+    basis_variance: float = 0.012
+    """Variance of each (unnormalised) Gaussian basis (LP 0.012)."""
+    dropout: float = 0.25
+    """Dropout of the duration head, also the MC-dropout rate at inference (LP 0.25)."""
+
+    # Trajectories.
+    max_length: int = 256
+    """T: steps per training trajectory (LP 350). Episodes are edge-padded to T, longer ones are
+    linearly resampled to T (LP, §1.6); the duration target is length / T. Our demos are 40-220
+    steps at 20 Hz; 256 covers pick, pour and push, pick_pour can exceed it. The trajectory, phase
+    and smoothness losses are means over all T steps, so T much longer than the demos weakens them
+    against the attention loss (LP's lengths are 0.3-1.2 T): pick data trains better with T = 96."""
+    min_norm_range: float = 0.05
+    """Min-max ranges narrower than this (a joint that never moves, e.g. wrist 3 in pick data) are
+    widened to it, so sensor noise is not blown up to the full [-1, 1] range."""
+
+    # Losses (LP weights and per-dimension trajectory weights, §1.4).
+    attention_loss_weight: float = 1.0
+    """Cross-entropy of the attention against the target's detection slot(s)."""
+    trajectory_loss_weight: float = 5.0
+    """Weighted squared error of the next-state trajectory, averaged over all T steps."""
+    phase_loss_weight: float = 1.0
+    """Squared error of the phase against linspace(0, 1, length)."""
+    weight_smoothness_loss_weight: float = 50.0
+    """Squared change of the basis weights between consecutive steps."""
+    dt_loss_weight: float = 14.0
+    """Squared error of the duration ``dt`` against length / T."""
+    trajectory_dim_weights: list[float] = field(default_factory=lambda: [3.0, 3.0, 3.0, 1.0, 0.5, 1.0, 0.1])
+    """Per-dimension weights of the trajectory loss (6 joints + gripper)."""
+
+    # Language augmentation.
+    task_aug_prob: float = 0.5
+    """Probability that ``forward`` trains on one of the episode's ``task_aug`` paraphrases instead
+    of its sentence (read from the sidecar; lerobot itself only ever passes the canonical task)."""
+
+    # Inference.
+    mc_samples: int = 250
+    """MC-dropout samples per step (LP 250), run as one batch; the action is their mean and their
+    std is kept in ``policy.last_confidence``."""
+    stop_phase: float = 1.0
+    """Once the predicted phase reaches this, the policy holds its last action (LP test mode 1.0)."""
+    adaptive: bool = False
+    """Seed 002's adaptive model: perception (detections -> attention -> context) runs at every
+    step and the sentence is re-encoded when a batch element's ``task`` changes (interjections);
+    training then uses per-frame detections and the interjection's sentence from its frame on.
+    False: LP's one-shot perception at the first step."""
+
+    # Training preset (LP: Adam 1e-4, batch 16, no gradient clipping, §1.3).
+    optimizer_lr: float = 1e-4
+    """Adam learning rate (LP 1e-4)."""
+    optimizer_betas: tuple[float, float] = (0.9, 0.999)
+    """Adam betas (LP's Keras defaults)."""
+    optimizer_eps: float = 1e-7
+    """Keras' Adam epsilon."""
+    optimizer_grad_clip_norm: float = 0.0
+    """0 disables clipping, as LP."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.text_encoder not in TEXT_ENCODERS:
+            raise ValueError(f"text_encoder must be one of {TEXT_ENCODERS}, got {self.text_encoder!r}")
+        if self.text_encoder == "glove" and not self.glove_path:
+            raise ValueError("text_encoder='glove' needs --policy.glove_path=<glove.6B.50d.txt>")
+        if self.mc_samples < 1:
+            raise ValueError(f"mc_samples must be >= 1, got {self.mc_samples}")
+        if not 0.0 <= self.task_aug_prob <= 1.0:
+            raise ValueError(f"task_aug_prob must be in [0, 1], got {self.task_aug_prob}")
+        if self.max_length < 2:
+            raise ValueError(f"max_length must be >= 2, got {self.max_length}")
+        if self.n_obs_steps != 1:
+            raise ValueError(f"LanguagePolicies reads one observation per step, got n_obs_steps={self.n_obs_steps}")
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(
+            lr=self.optimizer_lr,
+            betas=self.optimizer_betas,
+            eps=self.optimizer_eps,
+            grad_clip_norm=self.optimizer_grad_clip_norm,
+        )
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        state = self.input_features.get(OBS_STATE)
+        objects = self.input_features.get(OBS_OBJECTS)
+        if state is None or objects is None:
+            raise ValueError(f"LanguagePolicies needs the inputs {OBS_STATE!r} and {OBS_OBJECTS!r}, "
+                             f"got {sorted(self.input_features)}")
+        if len(objects.shape) != 2 or objects.shape[1] != 5:
+            raise ValueError(f"{OBS_OBJECTS} must be (n_detections, 5) rows, got shape {objects.shape}")
+        if self.action_feature is None or self.action_feature.shape != state.shape:
+            raise ValueError("LanguagePolicies predicts the next state: the action must have the state's shape")
+        if len(self.trajectory_dim_weights) != state.shape[0]:
+            raise ValueError(f"trajectory_dim_weights needs {state.shape[0]} values (one per state dimension), "
+                             f"got {len(self.trajectory_dim_weights)}")
+
+    @property
+    def state_dim(self) -> int:
+        return self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def n_detections(self) -> int:
+        return self.input_features[OBS_OBJECTS].shape[0]
+
+    @property
+    def context_dim(self) -> int:
+        """[attended detection row ; sentence ; start state]: LP's 44-d ``cfeatures``."""
+        return 5 + self.language_units + self.state_dim
+
+    @property
+    def observation_delta_indices(self) -> None:
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
+

@@ -1,0 +1,238 @@
+"""Whole episodes for training LanguagePolicies under an unmodified ``lerobot-train``.
+
+LP trains on whole trajectories from their first step, padded to T (seed-systems-facts §1.6),
+while lerobot's sampler hands the policy single frames. The policy therefore reads the dataset
+once (:meth:`EpisodeCache.from_dataset`: the data parquet files under ``dataset_meta.root`` and the
+``meta/lerobot_lang/episodes.jsonl`` sidecar written by ``dataset_builders.writer``) and
+:meth:`EpisodeCache.draw` turns each sampled frame's ``episode_index`` into its whole episode.
+lerobot samples frames uniformly, so an episode is drawn in proportion to its length.
+
+Per episode, following LP's preprocessing (§1.6): the targets are the dataset's ``action`` rows
+(the commanded next joint state: what LP's rolled-by-one state is for), min-max normalised with
+the processor's numbers; an episode longer than T is linearly resampled to T steps, a shorter one
+edge-padded; the phase target is ``linspace(0, 1, length)`` edge-padded. The sentence of frame t
+is the task until the first interjection, then each interjection's text from its frame on; the
+attention target of frame t is the detection slot(s) whose class id is the target's
+(``spec["target"]``, and ``spec["final"]["target"]`` after an interjection). For pick_pour that is
+the cup for the whole episode (LP has no combined task: it trains pick and pour separately).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+import torch
+from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor
+
+from lerobot_lang.language import ObjectSpec
+
+from .configuration_languagepolicies import OBS_OBJECTS
+
+SIDECAR = Path("meta/lerobot_lang/episodes.jsonl")  # see dataset_builders/writer.py
+COLUMNS = (OBS_STATE, ACTION, OBS_OBJECTS, "episode_index", "frame_index")
+
+
+@dataclass
+class EpisodeDraw:
+    """Whole episodes for one batch: (B, T, ...) tensors plus the sentences they index."""
+
+    start: Tensor  # (B, D) normalised first state
+    targets: Tensor  # (B, T, D) normalised next states
+    objects: Tensor  # (B, T, N, 5) detection rows of each frame
+    target_slots: Tensor  # (B, T, N) 1 where a row's class is the frame's target class
+    mask: Tensor  # (B, T) 1 for t < length
+    phase: Tensor  # (B, T) LP's phase target
+    length: Tensor  # (B,) steps after resampling (<= T)
+    sentence_ids: Tensor  # (B, T) index into ``sentences`` of each frame's command
+    sentences: list[str]
+
+    def to(self, device: torch.device | str) -> EpisodeDraw:
+        moved = {f.name: getattr(self, f.name) for f in fields(self)}
+        return EpisodeDraw(**{k: v.to(device) if isinstance(v, Tensor) else v for k, v in moved.items()})
+
+
+@dataclass
+class _Episode:
+    start: np.ndarray  # (D,) raw
+    targets: np.ndarray  # (T, D) raw, resampled / padded
+    objects: np.ndarray  # (T, N, 5)
+    target_class: np.ndarray  # (T,) int
+    length: int
+    segments: list[tuple[int, str]]  # (first frame, sentence), first frame 0 first
+    paraphrases: list[str]
+
+
+class EpisodeCache:
+    """Every episode of a dataset, normalised and padded to T, indexed by ``episode_index``."""
+
+    def __init__(self, episodes: dict[int, _Episode], low: np.ndarray, high: np.ndarray, max_length: int):
+        self.max_length = max_length
+        self.rows = {index: row for row, index in enumerate(episodes)}
+        eps = list(episodes.values())
+        self.start = _normalise(torch.from_numpy(np.stack([e.start for e in eps])), low, high)
+        self.targets = _normalise(torch.from_numpy(np.stack([e.targets for e in eps])), low, high)
+        self.objects = torch.from_numpy(np.stack([e.objects for e in eps]))
+        self.target_class = torch.from_numpy(np.stack([e.target_class for e in eps]))
+        self.length = torch.tensor([e.length for e in eps])
+        self.segments = [e.segments for e in eps]
+        self.paraphrases = [e.paraphrases for e in eps]
+
+    @classmethod
+    def from_dataset(cls, root: Path, stats: dict, max_length: int) -> EpisodeCache:
+        """Read ``root``'s data parquet files and sidecar; ``stats`` are the processor's (LP min-max)."""
+        root = Path(root)
+        frames = _read_frames(root)
+        entries = _read_sidecar(root)
+        episodes = {}
+        for index, rows in _episode_rows(frames["episode_index"], frames["frame_index"]).items():
+            if index not in entries:
+                raise ValueError(f"episode {index} of {root} has no entry in {SIDECAR}")
+            episodes[index] = _make_episode({k: v[rows] for k, v in frames.items()}, entries[index], max_length)
+        low, high = (np.asarray(stats[OBS_STATE][k], dtype=np.float32) for k in ("min", "max"))
+        return cls(episodes, low, high, max_length)
+
+    def draw(self, episode_index: Tensor, paraphrase_prob: float) -> EpisodeDraw:
+        """The whole episodes of ``episode_index`` (B,); each task becomes one of its paraphrases
+        with probability ``paraphrase_prob`` (torch's global RNG)."""
+        rows = torch.tensor([self._row(int(i)) for i in episode_index.reshape(-1)])
+        steps = torch.arange(self.max_length)
+        length = self.length[rows]
+        target_class = self.target_class[rows]
+        objects = self.objects[rows]
+        sentence_ids, sentences = self._sentences(rows.tolist(), paraphrase_prob)
+        return EpisodeDraw(
+            start=self.start[rows],
+            targets=self.targets[rows],
+            objects=objects,
+            target_slots=((objects[..., 0] == target_class[..., None]) & (target_class[..., None] > 0)).float(),
+            mask=(steps < length[:, None]).float(),
+            phase=(steps / (length[:, None] - 1).clamp(min=1)).clamp(max=1.0),
+            length=length,
+            sentence_ids=sentence_ids,
+            sentences=sentences,
+        )
+
+    def _row(self, episode_index: int) -> int:
+        if episode_index not in self.rows:
+            raise KeyError(f"episode {episode_index} is not in the policy's episode cache "
+                           f"({len(self.rows)} episodes, from {min(self.rows)})")
+        return self.rows[episode_index]
+
+    def _sentences(self, rows: list[int], paraphrase_prob: float) -> tuple[Tensor, list[str]]:
+        ids = torch.zeros(len(rows), self.max_length, dtype=torch.long)
+        sentences: list[str] = []
+        for b, row in enumerate(rows):
+            for k, (first, sentence) in enumerate(self.segments[row]):
+                if k == 0:
+                    sentence = self._maybe_paraphrase(row, sentence, paraphrase_prob)
+                ids[b, first:] = len(sentences)
+                sentences.append(sentence)
+        return ids, sentences
+
+    def _maybe_paraphrase(self, row: int, sentence: str, prob: float) -> str:
+        options = self.paraphrases[row]
+        if options and float(torch.rand(())) < prob:
+            return options[int(torch.randint(len(options), ()))]
+        return sentence
+
+
+def _normalise(x: Tensor, low: np.ndarray, high: np.ndarray) -> Tensor:
+    """lerobot's MIN_MAX, to [-1, 1] (the widened LP ranges are never empty)."""
+    low_t, high_t = torch.from_numpy(low), torch.from_numpy(high)
+    return 2 * (x.float() - low_t) / (high_t - low_t) - 1
+
+
+def _read_frames(root: Path) -> dict[str, np.ndarray]:
+    files = sorted((root / "data").glob("**/*.parquet"))
+    if not files:
+        raise FileNotFoundError(f"no data parquet files under {root / 'data'}")
+    table = pa.concat_tables(pq.read_table(f, columns=list(COLUMNS)) for f in files)
+    return {name: _numeric(table.column(name)) for name in COLUMNS}
+
+
+def _numeric(column: pa.ChunkedArray) -> np.ndarray:
+    """A (nested) list column as one numpy array of shape (rows, *feature shape)."""
+    parts = []
+    for chunk in column.chunks:
+        if len(chunk) == 0:
+            continue
+        shape = [len(chunk)]
+        if isinstance(chunk, pa.ExtensionArray):
+            chunk = chunk.storage
+        while pa.types.is_list(chunk.type) or pa.types.is_fixed_size_list(chunk.type):
+            width = chunk.type.list_size if pa.types.is_fixed_size_list(chunk.type) else None
+            chunk = chunk.flatten()
+            shape.append(width or len(chunk) // int(np.prod(shape)))
+        parts.append(chunk.to_numpy(zero_copy_only=False).reshape(shape))
+    return np.concatenate(parts)
+
+
+def _read_sidecar(root: Path) -> dict[int, dict]:
+    path = root / SIDECAR
+    if not path.is_file():
+        raise FileNotFoundError(f"{path} is missing: LanguagePolicies trains on datasets built by `lerobot-lang build` "
+                                "(it needs each episode's target object and paraphrases)")
+    with path.open(encoding="utf-8") as f:
+        entries = [json.loads(line) for line in f if line.strip()]
+    return {int(e["episode_index"]): e for e in entries}
+
+
+def _episode_rows(episode_index: np.ndarray, frame_index: np.ndarray) -> dict[int, np.ndarray]:
+    order = np.lexsort((frame_index, episode_index))
+    indices, starts = np.unique(episode_index[order], return_index=True)
+    return {int(i): rows for i, rows in zip(indices, np.split(order, starts[1:]), strict=True)}
+
+
+def _make_episode(frames: dict[str, np.ndarray], entry: dict, max_length: int) -> _Episode:
+    steps = len(frames[ACTION])
+    source = _source_frames(steps, max_length)
+    length = min(steps, max_length)
+    targets = _resample(frames[ACTION], source)
+    segments = [(0, entry["task"])] + [(_step_of(i["frame"], steps, length), i["text"]) for i in entry["interjections"]]
+    classes = [_class_id(entry["spec"]["target"])]
+    classes += [_class_id(entry["spec"].get("final", entry["spec"])["target"])] * len(entry["interjections"])
+    target_class = np.zeros(max_length, dtype=np.int64)
+    for (first, _), class_id in zip(segments, classes, strict=True):
+        target_class[first:] = class_id
+    return _Episode(
+        start=frames[OBS_STATE][0],
+        targets=_pad(targets, max_length),
+        objects=_pad(frames[OBS_OBJECTS][np.rint(source).astype(int)], max_length),
+        target_class=target_class,
+        length=length,
+        segments=segments,
+        paraphrases=list(entry.get("task_aug", [])),
+    )
+
+
+def _source_frames(steps: int, max_length: int) -> np.ndarray:
+    """Fractional source frame of each kept step: all frames, or T evenly spaced ones (LP resamples)."""
+    if steps <= max_length:
+        return np.arange(steps, dtype=np.float64)
+    return np.linspace(0, steps - 1, max_length)
+
+
+def _resample(values: np.ndarray, source: np.ndarray) -> np.ndarray:
+    frames = np.arange(len(values))
+    columns = [np.interp(source, frames, values[:, d]) for d in range(values.shape[1])]
+    return np.stack(columns, axis=1).astype(np.float32)
+
+
+def _pad(values: np.ndarray, max_length: int) -> np.ndarray:
+    """Edge-pad along time to ``max_length`` (LP pads trajectories with their last row)."""
+    pad = [(0, max_length - len(values))] + [(0, 0)] * (values.ndim - 1)
+    return np.pad(values, pad, mode="edge")
+
+
+def _step_of(frame: int, steps: int, length: int) -> int:
+    return min(int(round(frame * (length - 1) / max(steps - 1, 1))), length - 1)
+
+
+def _class_id(target: dict) -> int:
+    return ObjectSpec(target["kind"], target["color"], target.get("size"), target.get("shape")).class_id
