@@ -186,6 +186,9 @@ def add_viz(commands: argparse._SubParsersAction) -> None:
         "--repo-id", metavar="ID", help="dataset repo id (default: the build's, else local/<name of DS>)"
     )
     parser.add_argument("--compress-images", action="store_true", help="log JPEG frames: smaller file, lossy images")
+    parser.add_argument("--policy", type=Path, metavar="CKPT",
+                        help="a pretrained_model folder: replay it on the episode and log its predicted joints,\n"
+                        "attention over the detection boxes and phase beside the recording")
     parser.set_defaults(run=run_viz)
 
 
@@ -196,8 +199,17 @@ def run_viz(args: argparse.Namespace) -> int:
         check_episode(args.root, args.episode)
     except VizInputError as error:
         raise UsageError(error) from error
+    extra = {}
+    if args.policy is not None:
+        if not (args.policy / "config.json").is_file():
+            raise UsageError(f"{args.policy} is not a pretrained_model folder (no config.json)")
+        from lerobot_lang.viz.policy_replay import replay_policy
+        from lerobot_lang.viz.rerun_episode import default_repo_id
+
+        replay = replay_policy(args.policy, args.root, args.episode, args.repo_id or default_repo_id(args.root))
+        extra = {"predicted_actions": replay.actions, "attention": replay.attention, "phase": replay.phase}
     rrd = record_episode(
-        args.root, args.episode, out_dir=args.out, repo_id=args.repo_id, compress_images=args.compress_images
+        args.root, args.episode, out_dir=args.out, repo_id=args.repo_id, compress_images=args.compress_images, **extra
     )
     print(rrd.resolve())
     return 0

@@ -119,6 +119,7 @@ def record_episode(
     predicted_actions: np.ndarray | None = None,
     attention: np.ndarray | None = None,
     compress_images: bool = False,
+    phase: np.ndarray | None = None,
 ) -> Path:
     """Write ``<out_dir>/<repo_id with / -> _>_episode_<i>.rrd`` and return its path.
 
@@ -138,6 +139,7 @@ def record_episode(
     timestamps = np.array([float(t) for t in dataset.hf_dataset["timestamp"]])
     predicted_actions = _per_frame(predicted_actions, "predicted_actions", len(timestamps))
     attention = _per_frame(attention, "attention", len(timestamps))
+    phase = _per_frame(None if phase is None else np.asarray(phase)[:, None], "phase", len(timestamps))
 
     rrd = visualize_dataset(WithoutLanguage(dataset), episode_index=episode_index, save=True, output_dir=out_dir,
                             num_workers=0, display_compressed_images=compress_images)
@@ -152,7 +154,7 @@ def record_episode(
         camera = DETECTION_CAMERA if DETECTION_CAMERA in cams else cams[0]
         objects = np.stack([np.asarray(rows, dtype=np.float32) for rows in dataset.hf_dataset[OBJECTS_KEY]])
         _log_detections(rr, camera, objects, dataset.meta.features[camera]["shape"], timestamps, attention)
-    entry = _episode_entry(root, episode_index)
+    entry = episode_entry(root, episode_index)
     if entry is not None:
         _log_language(rr, entry, timestamps)
     if predicted_actions is not None:
@@ -162,6 +164,8 @@ def record_episode(
         for t, weights in enumerate(attention):
             _set_frame(rr, t, timestamps)
             rr.log("attention", rr.BarChart(weights))
+    if phase is not None:
+        _log_series(rr, "policy/phase", phase, ["phase"], timestamps)
     rr.send_blueprint(_blueprint(dataset, cams, with_attention=attention is not None))
     rr.get_global_data_recording().flush()
     rr.disconnect()
@@ -189,7 +193,7 @@ def _per_frame(values: np.ndarray | None, name: str, frames: int) -> np.ndarray 
     return values
 
 
-def _episode_entry(root: Path, episode_index: int) -> dict | None:
+def episode_entry(root: Path, episode_index: int) -> dict | None:
     path = root / "meta" / "lerobot_lang" / "episodes.jsonl"
     if not path.exists():
         return None

@@ -214,6 +214,7 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         self._held: Tensor | None = None
         self.last_confidence: Tensor | None = None
         self.last_phase: Tensor | None = None
+        self.last_attention: Tensor | None = None  # (B, N) softmax over the detection rows
 
     # ------------------------------------------------------------------------------ inference
     @torch.no_grad()
@@ -243,7 +244,8 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         """LP's reset: encode the sentence and perceive once (one-shot), from the first observation."""
         self._start, self._tasks = state, list(tasks)
         self._language = self.model.encode(self._tasks)
-        self._context, _ = self.model.perceive(self._language, objects, state)
+        self._context, logits = self.model.perceive(self._language, objects, state)
+        self.last_attention = torch.softmax(logits, dim=-1)
         self._h = state.new_zeros(state.shape[0], self.config.controller_units)
         self._stopped = torch.zeros(state.shape[0], dtype=torch.bool, device=state.device)
         self._held = torch.zeros_like(state)
@@ -255,7 +257,8 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
             language = self._language.clone()
             language[changed] = self.model.encode([tasks[i] for i in changed])
             self._language, self._tasks = language, list(tasks)
-        self._context, _ = self.model.perceive(self._language, objects, self._start)
+        self._context, logits = self.model.perceive(self._language, objects, self._start)
+        self.last_attention = torch.softmax(logits, dim=-1)
 
     def _mc_step(self, context: Tensor, h: Tensor) -> tuple[Tensor, Tensor, Tensor]:
         """``mc_samples`` MC-dropout samples of one step in one batch: mean action, mean phase, std.
