@@ -223,7 +223,10 @@ examples:
   lerobot-lang demo                                   # what `make demo` runs (--out outputs/demo)
   lerobot-lang demo --out /tmp/demo --task push --episodes 3 --seed 1
 
-It writes DIR/dataset (re-running replaces it) and DIR/local_demo_<task>_episode_0.rrd.
+It writes DIR/dataset (re-running replaces it) and DIR/local_demo_<task>_episode_0.rrd, then (for
+pick, pour, pick_pour) trains LanguagePolicies briefly with lerobot-train (DIR/train), evaluates it
+with lerobot-eval in lang_tabletop (DIR/eval) and adds its attention and predictions to the .rrd.
+A few hundred CPU steps only show the loop closing: do not expect successes from them.
 """
 
 
@@ -241,13 +244,16 @@ def add_demo(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--task", choices=SIM_TASKS, default="pick_pour", help="the task (default pick_pour)")
     parser.add_argument("--episodes", type=int, default=6, metavar="N", help="number of demos (default 6)")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed (default 0)")
+    parser.add_argument("--train-steps", type=int, default=300, metavar="N",
+                        help="LanguagePolicies training steps (default 300, about 1-2 min on CPU; 0 skips training)")
+    parser.add_argument("--eval-episodes", type=int, default=2, metavar="N", help="lerobot-eval episodes (default 2)")
     parser.set_defaults(run=run_demo)
 
 
 def run_demo(args: argparse.Namespace) -> int:
-    for name, low in (("episodes", 1), ("seed", 0)):
+    for name, low in (("episodes", 1), ("seed", 0), ("train_steps", 0), ("eval_episodes", 1)):
         if getattr(args, name) < low:
-            raise UsageError(f"--{name} must be >= {low}, got {getattr(args, name)}")
+            raise UsageError(f"--{name.replace('_', '-')} must be >= {low}, got {getattr(args, name)}")
     out = args.out.expanduser().resolve()
     if out.exists() and not out.is_dir():
         raise UsageError(f"--out {out} exists and is not a directory")
@@ -264,14 +270,26 @@ def run_demo(args: argparse.Namespace) -> int:
         return 1
     from lerobot_lang.viz.rerun_episode import record_episode
 
-    rrd = record_episode(report.out, 0, out_dir=out, repo_id=repo_id).resolve()
+    policy_lines, extra = "", {}
+    if args.train_steps > 0 and args.task != "push":
+        checkpoint, success = train_and_eval_lp(report.out, repo_id, args.task, out, args.train_steps, args.eval_episodes)
+        from lerobot_lang.viz.policy_replay import replay_policy
+
+        replay = replay_policy(checkpoint, report.out, 0, repo_id)
+        extra = {"predicted_actions": replay.actions, "attention": replay.attention, "phase": replay.phase}
+        policy_lines = f"""
+  policy    {checkpoint}
+            LanguagePolicies, {args.train_steps} lerobot-train steps on CPU (a smoke run, not a trained policy)
+  eval      {out / 'eval' / 'eval_info.json'}
+            lerobot-eval in lang_tabletop: pc_success {success:.0f}% over {args.eval_episodes} episodes"""
+    rrd = record_episode(report.out, 0, out_dir=out, repo_id=repo_id, **extra).resolve()
     print(f"""
 demo finished:
   dataset   {report.out}
             {report.episodes} {report.task!r} episodes, {report.frames} frames, built in {report.seconds:.0f}s
             expert success rate {report.success_rate:.0%} ({report.episodes}/{report.attempts} rollouts)
   rerun     {rrd}
-            episode 0: camera with detection boxes, language, state and action
+            episode 0: camera with detection boxes, language, state and action{" and the policy's attention, predictions and phase" if extra else ""}{policy_lines}
 
 open them:
   rerun {rrd}
@@ -279,6 +297,32 @@ open them:
 print(LeRobotDataset("{repo_id}", root="{report.out}", video_backend="pyav"))'
   lerobot-lang viz --root {report.out} --episode 1     # another episode as .rrd""")
     return 0
+
+
+def train_and_eval_lp(dataset: Path, repo_id: str, task: str, out: Path, steps: int, episodes: int) -> tuple[Path, float]:
+    """Unmodified lerobot-train (LanguagePolicies) then lerobot-eval (lang_tabletop), as subprocesses."""
+    import json
+    import shutil
+    import subprocess
+
+    bin_dir = Path(sys.executable).parent
+    for folder in ("train", "eval"):
+        shutil.rmtree(out / folder, ignore_errors=True)
+    train = [f"--dataset.repo_id={repo_id}", f"--dataset.root={dataset}", "--dataset.video_backend=pyav",
+             "--policy.type=languagepolicies", "--policy.device=cpu", "--policy.push_to_hub=false",
+             "--policy.max_length=224", "--policy.max_tokens=24", "--policy.optimizer_lr=0.001",
+             f"--steps={steps}", "--batch_size=16", "--num_workers=0", f"--save_freq={steps}", "--log_freq=50",
+             f"--output_dir={out / 'train'}"]
+    checkpoint = out / "train" / "checkpoints" / "last" / "pretrained_model"
+    evaluate = [f"--policy.path={checkpoint}", "--policy.device=cpu", "--env.type=lang_tabletop", f"--env.task={task}",
+                f"--eval.n_episodes={episodes}", "--eval.batch_size=1", f"--output_dir={out / 'eval'}"]
+    for script, argv in (("lerobot-train", train), ("lerobot-eval", evaluate)):
+        print(f"[demo] {script} ...", flush=True)
+        result = subprocess.run([str(bin_dir / script), *argv], capture_output=True, text=True)
+        (out / f"{script}.log").write_text(result.stdout + result.stderr)
+        if result.returncode != 0:
+            raise RuntimeError(f"{script} failed (log: {out / f'{script}.log'}):\n{result.stderr[-2000:]}")
+    return checkpoint, json.loads((out / "eval" / "eval_info.json").read_text())["overall"]["pc_success"]
 
 
 # ---------------------------------------------------------------- bench
