@@ -18,21 +18,10 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS, LanguagePoliciesConfig
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesPolicy
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesPolicy, mc_step_loop
 
 SCENE = torch.tensor([[21, 0.4, 0.1, 0.5, 0.2], [23, 0.4, 0.7, 0.5, 0.8], [2, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
                      dtype=torch.float32)
-
-
-def naive_mc_step(policy, context, h):
-    """One sample at a time: what LP's service does conceptually, without tiling the batch."""
-    samples = []
-    for _ in range(policy.config.mc_samples):
-        dt = policy.model.duration(context, mc_dropout=True)
-        action, phase, _ = policy.model.motor(context, h, dt)
-        samples.append((action, phase[:, 0]))
-    actions, phases = (torch.stack(x) for x in zip(*samples, strict=True))
-    return actions.mean(0), phases.mean(0), actions.std(0, correction=0)
 
 
 def time_steps(policy, steps: int) -> np.ndarray:
@@ -64,7 +53,7 @@ def main() -> None:
         policy = LanguagePoliciesPolicy(config)
     policy.eval()
     vectorised = time_steps(policy, args.steps)
-    policy._mc_step = lambda context, h: naive_mc_step(policy, context, h)
+    policy._mc_step = lambda context, h: mc_step_loop(policy, context, h)
     naive = time_steps(policy, max(20, args.steps // 5))
     print(json.dumps({
         "mc_samples": args.mc_samples,

@@ -16,7 +16,7 @@ from dataset_builders.sim import build_sim
 from lerobot_lang.envs.protocols import Protocol
 from lerobot_lang.policies.languagepolicies import LanguagePoliciesConfig, LanguagePoliciesPolicy
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import gaussian_basis, hard_sigmoid
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import gaussian_basis, hard_sigmoid, mc_step_loop
 from lerobot_lang.policies.languagepolicies.processor_languagepolicies import lp_minmax_stats
 
 REPO = Path(__file__).resolve().parents[1]
@@ -158,16 +158,6 @@ def test_save_pretrained_round_trip_is_identical_and_small(tmp_path):
     size = (tmp_path / "model.safetensors").stat().st_size
     assert size < 1_000_000, f"checkpoint is {size} bytes: the frozen token table leaked into it"
 
-
-def mc_step_loop(policy, context, h):
-    """Reference for ``_mc_step``: one duration-head / motor call per MC sample."""
-    samples = []
-    for _ in range(policy.config.mc_samples):
-        dt = policy.model.duration(context, mc_dropout=True)
-        action, phase, _ = policy.model.motor(context, h, dt)
-        samples.append((action, phase[:, 0]))
-    actions, phases = (torch.stack(x) for x in zip(*samples, strict=True))
-    return actions.mean(0), phases.mean(0), actions.std(0, correction=0)
 
 
 def test_mc_dropout_batch_equals_loop_with_the_same_seed():

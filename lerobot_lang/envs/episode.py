@@ -45,3 +45,12 @@ class EpisodeRecord:
     @property
     def length(self) -> int:
         return int(self.frames["action"].shape[0])
+
+
+def to_jsonable(value):
+    """numpy arrays and scalars as plain Python values (for JSON lines)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -17,6 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang.envs.episode import to_jsonable
+
 SUMMARY_KEYS = ("grasped", "balls_dropped", "balls_in_target", "tcp_to_target", "lp_distance_xy", "closest_at_grasp",
                 "closest_at_drop", "target_index", "pick_done", "physics_unstable")
 
@@ -43,7 +45,7 @@ class EpisodeRecorder:
         self.current["joints"].append(np.round(np.asarray(joints, dtype=float), 5).tolist())
         self.current["tcp"].append(np.round(np.asarray(tcp, dtype=float), 5).tolist())
         self.current["successes"].append(bool(info["is_success"]))
-        self.current["infos"].append({k: _plain(info[k]) for k in SUMMARY_KEYS})
+        self.current["infos"].append({k: to_jsonable(info[k]) for k in SUMMARY_KEYS})
 
     def interjection(self, frame: int, sentence: str, spec: dict) -> None:
         if self.current is not None:
@@ -64,10 +66,3 @@ def read_episodes(record_dir: str | os.PathLike) -> list[dict]:
         rows += [json.loads(line) for line in path.read_text().splitlines() if line.strip()]
     return sorted(rows, key=lambda r: r["seed"])
 
-
-def _plain(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v

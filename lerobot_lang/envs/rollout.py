@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask
+from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask, to_jsonable
 from lerobot_lang.envs.expert import ExpertController, IKFailure
 from lerobot_lang.envs.protocols import Protocol
 from lerobot_lang.envs.tabletop import MAX_EPISODE_STEPS, LangTabletopEnv
@@ -45,7 +45,7 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
             subtasks=_subtasks(env, phases, first_spec, first_sentence, rng),
             interjections=[Interjection(frame=t, text=text) for t, text, _ in env.interjections],
             success=failure is None and bool(info["is_success"]) and len(phases) > 0,
-            info={k: _jsonable(v) for k, v in info.items()} | {
+            info={k: to_jsonable(v) for k, v in info.items()} | {
                 "replans": getattr(locals().get("expert"), "replans", 0), "failure": failure, "seed": seed},
         )
         return record
@@ -94,10 +94,3 @@ def _spec_dict(env: LangTabletopEnv, first_spec) -> dict:
         spec["final"] = env.task_spec.to_dict()
     return spec
 
-
-def _jsonable(v):
-    if isinstance(v, np.ndarray):
-        return v.tolist()
-    if isinstance(v, np.generic):
-        return v.item()
-    return v

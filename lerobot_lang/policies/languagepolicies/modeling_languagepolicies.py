@@ -325,6 +325,21 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         return (loss * mask).sum(1) / mask.sum(1).clamp(min=1)
 
 
+def mc_step_loop(policy: LanguagePoliciesPolicy, context: Tensor, h: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+    """Reference for ``LanguagePoliciesPolicy._mc_step``: one duration-head + motor call per MC sample.
+
+    The naive per-sample loop that the batched pass replaces; tests check they agree for the same
+    seed and ``benchmarks/bench_lp_latency.py`` times both.
+    """
+    samples = []
+    for _ in range(policy.config.mc_samples):
+        dt = policy.model.duration(context, mc_dropout=True)
+        action, phase, _ = policy.model.motor(context, h, dt)
+        samples.append((action, phase[:, 0]))
+    actions, phases = (torch.stack(x) for x in zip(*samples, strict=True))
+    return actions.mean(0), phases.mean(0), actions.std(0, correction=0)
+
+
 def _batch_tasks(batch: dict, batch_size: int) -> list[str]:
     """The batch's sentences (lerobot passes ``task`` as a list of strings)."""
     task = batch.get("task")
