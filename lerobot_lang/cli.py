@@ -51,7 +51,16 @@ def build_parser() -> argparse.ArgumentParser:
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     for add_command in COMMANDS:
         add_command(commands)
+    for module in COMMAND_MODULES:
+        add_module_parser(module, commands)
     return parser
+
+
+def add_module_parser(module_name: str, subparsers: argparse._SubParsersAction) -> None:
+    """Let ``module_name.add_parser(subparsers)`` add its command (it must keep its heavy imports lazy)."""
+    import importlib
+
+    importlib.import_module(module_name).add_parser(subparsers)
 
 
 # ---------------------------------------------------------------- build
@@ -66,6 +75,8 @@ def add_build(commands: argparse._SubParsersAction) -> None:
     sources = build.add_subparsers(dest="source", required=True, metavar="SOURCE")
     for add_source in BUILD_SOURCES:
         add_source(sources)
+    for module in BUILD_SOURCE_MODULES:
+        add_module_parser(module, sources)
 
 
 BUILD_SIM_EXAMPLES = """\
@@ -383,3 +394,6 @@ def run_bench(args: argparse.Namespace) -> int:
 
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_demo, add_build, add_viz, add_bench]
 BUILD_SOURCES: list[Callable[[argparse._SubParsersAction], None]] = [add_build_sim]
+# Commands defined beside the code they drive; each module has ``add_parser(subparsers)``.
+COMMAND_MODULES: tuple[str, ...] = ()
+BUILD_SOURCE_MODULES: tuple[str, ...] = ()
