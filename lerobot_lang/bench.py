@@ -148,16 +148,29 @@ def bar_chart(tables: dict[str, dict], path: Path) -> None:
 
 
 def bench_lp(policy: Path, out: Path, protocols: list[str], task: str, episodes: int, batch_size: int,
-             policy_args: list[str], command: str, subtask_commands: bool = False) -> dict[str, dict]:
+             policy_args: list[str], command: str, subtask_commands: bool = False, rrd: int = 0) -> dict[str, dict]:
+    """Score ``policy`` under each protocol; with ``rrd=N``, also write ``<out>/<protocol>/rrd/rollout-<seed>.rrd``
+    for the first N rollouts of each of lerobot-eval's ``batch_size`` envs."""
     from tqdm import tqdm
 
+    extra_args = [*policy_args, *([f"--env.record_rollouts={rrd}"] if rrd else [])]
     tables = {}
     for protocol in tqdm(protocols, desc="protocols", unit="protocol"):
         proto_out = out / protocol
         proto_out.mkdir(parents=True, exist_ok=True)
-        for old in (proto_out / "records").glob("episodes-*.jsonl"):
+        for old in [*(proto_out / "records").glob("episodes-*.jsonl"), *(proto_out / "records").glob("rollouts/*.npz")]:
             old.unlink()
-        run_protocol(policy, protocol, task, episodes, batch_size, proto_out, policy_args, subtask_commands)
+        run_protocol(policy, protocol, task, episodes, batch_size, proto_out, extra_args, subtask_commands)
         tables[protocol] = score_records(proto_out / "records", protocol)
+        if rrd:
+            write_rollout_recordings(policy, proto_out)
     write_reports(tables, out, command)
     return tables
+
+
+def write_rollout_recordings(policy: Path, proto_out: Path) -> list[Path]:
+    """One .rrd per saved rollout, with the policy's attention, phase and predictions replayed on it."""
+    from lerobot_lang.viz.rollout_rrd import rollout_to_rrd
+
+    return [rollout_to_rrd(npz, proto_out / "rrd" / f"{npz.stem}.rrd", policy)
+            for npz in sorted((proto_out / "records" / "rollouts").glob("rollout-*.npz"))]

@@ -344,6 +344,7 @@ BENCH_EXAMPLES = """\
 examples:
   lerobot-lang bench lp --policy outputs/train/lp/checkpoints/last/pretrained_model --out outputs/bench/lp
   lerobot-lang bench lp --policy CKPT --out DIR --protocols benign,heldout --episodes 20 --policy-arg=--policy.mc_samples=50
+  lerobot-lang bench lp --policy CKPT --out DIR --protocols interjection --episodes 4 --rrd 1   # + .rrd per rollout
 
 For each protocol it runs lerobot-eval (with --env.record_dir) and writes DIR/results.{md,json,png}
 with LP's metrics beside the LP paper's numbers.
@@ -368,6 +369,10 @@ def add_bench(commands: argparse._SubParsersAction) -> None:
                         help="pick_pour: give LP's two commands in turn (pick, then pour) instead of one sentence")
     parser.add_argument("--policy-arg", action="append", default=[], metavar="ARG",
                         help="extra lerobot-eval argument, e.g. --policy-arg=--policy.mc_samples=50 (repeatable)")
+    parser.add_argument("--rrd", type=int, default=0, metavar="N",
+                        help="also write rerun recordings (camera, detections, language, actions, and the policy's "
+                        "attention, phase and predictions) of the first N rollouts of each eval env to "
+                        "DIR/<protocol>/rrd/ (default 0: none)")
     parser.set_defaults(run=run_bench)
 
 
@@ -376,18 +381,21 @@ def run_bench(args: argparse.Namespace) -> int:
     unknown = sorted(set(protocols) - set(BENCH_PROTOCOLS))
     if unknown or not protocols:
         raise UsageError(f"unknown protocol(s) {unknown or protocols}; choose from {', '.join(BENCH_PROTOCOLS)}")
-    if args.episodes < 1 or args.batch_size < 1:
-        raise UsageError("--episodes and --batch-size must be at least 1")
+    if args.episodes < 1 or args.batch_size < 1 or args.rrd < 0:
+        raise UsageError("--episodes and --batch-size must be at least 1, --rrd at least 0")
     if not (args.policy / "config.json").is_file():
         raise UsageError(f"{args.policy} is not a pretrained_model folder (no config.json)")
     from lerobot_lang.bench import bench_lp
 
     args.out.mkdir(parents=True, exist_ok=True)
     tables = bench_lp(args.policy, args.out, protocols, args.task, args.episodes, args.batch_size, args.policy_arg,
-                      command="lerobot-lang " + " ".join(sys.argv[1:]), subtask_commands=args.subtask_commands)
+                      command="lerobot-lang " + " ".join(sys.argv[1:]), subtask_commands=args.subtask_commands,
+                      rrd=args.rrd)
     for name, table in tables.items():
         print(f"{name:>12}: success {table['success']:.2f}  Pick {table['Pick']:.2f}  Pour {table['Pour']:.2f}  "
               f"Seq {table['Seq']:.2f}  ({table['episodes']} episodes)")
+    for rrd in sorted(args.out.glob("*/rrd/*.rrd")) if args.rrd else []:
+        print(f"recording: {rrd.resolve()}")
     print(f"tables: {(args.out / 'results.md').resolve()}  chart: {(args.out / 'results.png').resolve()}")
     return 0
 

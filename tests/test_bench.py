@@ -39,3 +39,27 @@ def test_bench_rejects_bad_input(tmp_path):
         result = subprocess.run([str(CLI), "bench", "lp", "--policy", str(tmp_path), "--out", str(tmp_path / "o"), *extra],
                                 capture_output=True, text=True)
         assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
+    from rerun.experimental import RrdReader
+
+    from dataset_builders.sim import build_sim
+    from test_viz_policy import save_untrained_lp
+
+    build_sim("pick", 1, 0, tmp_path / "ds", camera_size=(32, 32))
+    save_untrained_lp(tmp_path / "ds", tmp_path / "ckpt")
+    out = tmp_path / "bench"
+    result = subprocess.run([str(CLI), "bench", "lp", "--policy", str(tmp_path / "ckpt"), "--out", str(out),
+                             "--protocols", "interjection", "--task", "pick", "--episodes", "1", "--batch-size", "1",
+                             "--rrd", "1", "--policy-arg=--env.episode_length=12"],
+                            capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    rrds = sorted((out / "interjection" / "rrd").glob("rollout-*.rrd"))
+    assert len(rrds) == 1 and f"recording: {rrds[0].resolve()}" in result.stdout
+    entities = set(RrdReader(str(rrds[0])).store().schema().entity_paths())
+    assert {"/observation.images.top", "/observation.images.top/detections", "/attention", "/action/pred",
+            "/policy/phase", "/language/task"} <= entities
+    verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrds[0])],
+                            capture_output=True, text=True)
+    assert verify.returncode == 0, verify.stderr

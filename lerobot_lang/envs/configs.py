@@ -52,6 +52,10 @@ class LangTabletopEnvConfig(EnvConfig):
     record_dir: str | None = None
     """If set, every env process appends one JSON line per seeded episode (infos, joints, TCP path) to
     ``<record_dir>/episodes-<pid>.jsonl``, for LP's metrics (``lerobot_lang.envs.recording``)."""
+    record_rollouts: int = 0
+    """With ``record_dir``: also save the first N seeded episodes of each env instance whole (camera
+    frames, state, detections, the command and the chosen action each step) as
+    ``<record_dir>/rollouts/rollout-<seed>.npz``; ``lerobot-lang bench --rrd`` makes .rrd files of them."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -99,5 +103,6 @@ class LangTabletopEnvConfig(EnvConfig):
             "terminate_on_success": self.terminate_on_success,
             "record_dir": self.record_dir,
             "subtask_commands": self.subtask_commands,
+            "record_rollouts": self.record_rollouts,
             "max_episode_steps": self.episode_length or MAX_EPISODE_STEPS[self.task],
         }

@@ -35,7 +35,7 @@ class LangTabletopEnv(gym.Env):
 
     def __init__(self, task: str = "pick", camera_size=(128, 128), cameras=("top",), protocol: Protocol | dict | None = None,
                  render_mode: str = "rgb_array", terminate_on_success: bool = True, record_dir: str | None = None,
-                 subtask_commands: bool = False):
+                 subtask_commands: bool = False, record_rollouts: int = 0):
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
         self.task = task
@@ -55,7 +55,7 @@ class LangTabletopEnv(gym.Env):
         })
         self.action_space = spaces.Box(JOINT_LIMITS[:, 0].astype(np.float32), JOINT_LIMITS[:, 1].astype(np.float32), dtype=np.float32)
         self.sim: TabletopSim | None = None
-        self.recorder = EpisodeRecorder(record_dir) if record_dir else None
+        self.recorder = EpisodeRecorder(record_dir, rollouts=record_rollouts) if record_dir else None
         self.task_description = ""
         self.task_spec = None
 
@@ -90,9 +90,10 @@ class LangTabletopEnv(gym.Env):
             self._start_with_cup_in_hand()
         self._schedule_events(rng)
         self.start_xy = {k: self.sim.object_pos(k)[:2].copy() for k in range(len(layout.objects))}
+        obs = self._observation()
         if self.recorder:
-            self.recorder.start(seed, self.task, self.protocol.to_dict(), self.task_description, self._spec_record())
-        return self._observation(), self._info(False)
+            self.recorder.start(seed, self.task, self.protocol.to_dict(), self.task_description, self._spec_record(), obs)
+        return obs, self._info(False)
 
     def _spec_record(self) -> dict:
         """The task spec plus the scene, as the metrics need them."""
@@ -154,7 +155,7 @@ class LangTabletopEnv(gym.Env):
         obs = self._observation()
         info = self._info(success)
         if self.recorder:
-            self.recorder.step(obs["agent_pos"][:6], self.sim.tcp(), info)
+            self.recorder.step(obs["agent_pos"][:6], self.sim.tcp(), info, action, obs, self.task_description)
         return obs, float(success), bool(success and self.terminate_on_success), False, info
 
     def _validate_action(self, action) -> np.ndarray:

@@ -1,7 +1,8 @@
 """Run a trained policy over a recorded episode (open loop on the recorded observations) for rerun.
 
-Each frame's ``observation.state``, ``observation.objects`` and sentence go through the checkpoint's
-own pre/post-processors and ``select_action``, exactly as lerobot-eval feeds it. From the
+Each frame's observations (a dataset episode's ``observation.state`` and ``observation.objects``,
+or a bench rollout's camera frames too) and sentence go through the checkpoint's own
+pre/post-processors and ``select_action``, exactly as lerobot-eval feeds it. From the
 LanguagePolicies policy we also read its attention over the detection rows and its phase.
 """
 
@@ -21,9 +22,21 @@ class Replay:
 
 
 def replay_policy(policy_path: Path, root: Path, episode_index: int, repo_id: str) -> Replay:
+    """The policy over a dataset episode's recorded state, detections and command (no camera frames)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    ds = LeRobotDataset(repo_id, root=root, episodes=[episode_index], video_backend="pyav")
+    columns = ds.hf_dataset.with_format(None)
+    observations = {k: np.stack([np.asarray(v, dtype=np.float32) for v in columns[k]]) for k in columns.column_names
+                    if k.startswith("observation.") and "images" not in k}
+    return replay_observations(policy_path, observations, _sentences_per_frame(root, episode_index, len(columns)))
+
+
+def replay_observations(policy_path: Path, observations: dict[str, np.ndarray], sentences: list[str]) -> Replay:
+    """The policy over per-frame observations (``(T, ...)`` arrays keyed as lerobot features; camera
+    frames ``(T, H, W, 3)`` uint8) and the command in force at each frame."""
     import torch
     from lerobot.configs import PreTrainedConfig
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
     from lerobot.utils.import_utils import register_third_party_plugins
 
@@ -31,16 +44,12 @@ def replay_policy(policy_path: Path, root: Path, episode_index: int, repo_id: st
     config = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=["--device=cpu"])
     policy = get_policy_class(config.type).from_pretrained(policy_path, config=config).eval()
     pre, post = make_pre_post_processors(config, pretrained_path=str(policy_path))
-    ds = LeRobotDataset(repo_id, root=root, episodes=[episode_index], video_backend="pyav")
-    columns = ds.hf_dataset.with_format(None)
-    sentences = _sentences_per_frame(root, episode_index, len(columns))
     policy.reset()
     actions, attention, phase = [], [], []
     with torch.inference_mode():
-        for t, row in enumerate(columns):
-            obs = {k: torch.tensor(np.asarray(row[k], dtype=np.float32))[None] for k in row
-                   if k.startswith("observation.") and "images" not in k}
-            obs["task"] = [sentences[t]]
+        for t, sentence in enumerate(sentences):
+            obs = {k: _as_policy_tensor(k, v[t]) for k, v in observations.items()}
+            obs["task"] = [sentence]
             action = post(policy.select_action(pre(obs)))
             actions.append(np.asarray(action[0], dtype=np.float32))
             if getattr(policy, "last_attention", None) is not None:
@@ -48,6 +57,15 @@ def replay_policy(policy_path: Path, root: Path, episode_index: int, repo_id: st
             if getattr(policy, "last_phase", None) is not None:
                 phase.append(float(policy.last_phase[0]))
     return Replay(np.stack(actions), np.stack(attention) if attention else None, np.array(phase) if phase else None)
+
+
+def _as_policy_tensor(key: str, value: np.ndarray):
+    """One frame's value as lerobot-eval hands it to the preprocessor (images: float CHW in [0, 1])."""
+    import torch
+
+    if "images" in key:
+        return torch.from_numpy(np.ascontiguousarray(value)).permute(2, 0, 1)[None].float() / 255.0
+    return torch.tensor(np.asarray(value, dtype=np.float32))[None]
 
 
 def _sentences_per_frame(root: Path, episode_index: int, length: int) -> list[str]:
