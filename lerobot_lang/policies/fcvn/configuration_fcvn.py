@@ -1,0 +1,170 @@
+"""Configuration of FCVN (``--policy.type=fcvn``): Deb's frame-difference visual controller.
+
+T. Deb, "An Approach to Design Language-Conditioned Low-Level Visual Controller" (seed 000):
+§3.2 FCVN, §3.3 Baseline 1 (language only), §3.4 "Ours" (language-conditioned attention),
+Fig. 7 / Fig. 8 and §4.4 for the layer sizes. No public code exists (seed-systems-facts §6): this
+is the design as the seed text describes it, not verified against the authors' code.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+from lerobot.utils.constants import OBS_STATE
+
+from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
+
+CONDITIONINGS = ("language", "attention")
+# Fig. 7 (attention): 1024 -> 512 -> 256 -> 128 -> 44, [. ; att 44] -> 32 -> 7.
+PAPER_ATTENTION_IMAGE_DIMS = (512, 256, 128, 44)
+PAPER_ATTENTION_HEAD_DIMS = (32,)
+# Fig. 8 (Baseline 1): 1024 -> 512 -> 300, [. ; language 64] -> 128 -> 64 -> 32 -> 7.
+PAPER_LANGUAGE_IMAGE_DIMS = (512, 300)
+PAPER_LANGUAGE_HEAD_DIMS = (128, 64, 32)
+
+
+@PreTrainedConfig.register_subclass("fcvn")
+@dataclass
+class FCVNConfig(PreTrainedConfig):
+    """FCVN: ResNet-18 features of frames t-1 and t, a dense stack, a sentence or attention feature, 7 joints.
+
+    Inputs: one camera (``image_key``) at frames t-1 and t, the batch's ``task`` sentence and, for
+    ``conditioning="attention"``, ``observation.state`` and ``observation.objects`` of the episode's
+    first frame. Output: the next normalised joint state (the dataset's ``action``), MSE loss (§4.4).
+
+    Frames t-1 and t come from lerobot's ``observation_delta_indices = [-1, 0]`` in training (at an
+    episode's first frame lerobot repeats frame 0 as t-1); at inference the policy keeps the previous
+    frame's ResNet feature itself (the first step pairs frame 0 with itself, as in training) and
+    ``reset()`` forgets it.
+
+    Image size: §4.4 resizes to 224x224. The default here is 128x128 so that one ResNet-18 pass fits
+    a 20 Hz loop on one CPU core (``benchmarks/bench_fcvn_rvlnbert_latency.py``); set
+    ``image_size=224`` for the paper's input.
+    """
+
+    n_obs_steps: int = 1
+    """lerobot's field; frames t-1 / t come from ``observation_delta_indices`` instead."""
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.MIN_MAX,
+        }
+    )
+    """State and action share LP's widened min-max range (the processor reuses LP's); images keep
+    [0, 1] and get ImageNet's mean/std inside the model; detection rows stay raw."""
+
+    conditioning: str = "attention"
+    """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a
+    dense layer to ``language_feature_dim``. "attention": Ours (§3.4, Fig. 7), LanguagePolicies'
+    44-d attention context [attended detection row ; sentence ; start joints] of the first frame."""
+    image_key: str | None = None
+    """Camera feature to read (e.g. ``observation.images.top``); None takes the first image feature."""
+    image_size: int = 128
+    """Square side the frames are resized to before ResNet-18 (paper 224, §4.4; see the docstring)."""
+    backbone_weights_path: str | None = None
+    """Optional torchvision ResNet-18 state dict (e.g. ImageNet's ``resnet18-f37072fd.pth``), read
+    when a fresh policy is built. None: random initialisation (nothing is downloaded)."""
+    image_dims: list[int] | None = None
+    """Dense widths after the 1024-d [f(t-1) ; f(t)] feature, before the concatenation. None: the
+    paper's (Fig. 7: 512, 256, 128, 44; Fig. 8: 512, 300). For "attention" the last width must equal
+    the attention vector's (44)."""
+    head_dims: list[int] | None = None
+    """Dense widths after the concatenation, before the 7-d output. None: the paper's (Fig. 7: 32;
+    Fig. 8: 128, 64, 32)."""
+    language_feature_dim: int = 64
+    """Baseline 1: the sentence embedding's dense layer width (§4.4: 300 -> 64)."""
+
+    # Attention module (LanguagePolicies', reused; its sizes must match a loaded checkpoint).
+    attention_checkpoint: str | None = None
+    """A trained ``languagepolicies`` checkpoint folder (``.../pretrained_model``) whose language and
+    attention weights initialise the attention module when a fresh policy is built (§4.4 pre-computes
+    the attention vector with a separately trained model). None: trained jointly from scratch."""
+    freeze_attention: bool = True
+    """With ``attention_checkpoint``: keep the loaded attention fixed (as the paper's pre-computed
+    vector). Ignored when the attention is trained jointly."""
+    attention_loss_weight: float = 1.0
+    """Joint training: weight of LP's attention cross-entropy against the target's detection row."""
+    text_encoder: str = "minilm"
+    """Word embeddings of the attention module's GRU (LP's ``text_encoder``)."""
+    max_tokens: int = 15
+    """Tokens per sentence (LP 15), for both the averaged embedding and the attention module."""
+    language_units: int = 32
+    """GRU width of the attention module's sentence encoder (LP 32; the 44 = 5 + 32 + 7)."""
+    attention_units: int = 64
+    """Top-down attention width (LP 64)."""
+    min_norm_range: float = 0.05
+    """Min-max ranges narrower than this are widened (LP's processor rule)."""
+
+    optimizer_lr: float = 1e-4
+    """Adam learning rate (not stated by the paper)."""
+    optimizer_grad_clip_norm: float = 10.0
+    """Gradient clipping of lerobot's training loop."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.conditioning not in CONDITIONINGS:
+            raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {self.conditioning!r}")
+        if self.image_size < 32:
+            raise ValueError(f"image_size must be >= 32 (ResNet-18 downsamples 32x), got {self.image_size}")
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        if not self.image_features:
+            raise ValueError(f"FCVN needs a camera input, got {sorted(self.input_features)}")
+        if self.image_key is not None and self.image_key not in self.image_features:
+            raise ValueError(f"image_key {self.image_key!r} is not an input; cameras: {sorted(self.image_features)}")
+        if self.action_feature is None:
+            raise ValueError("FCVN needs an 'action' output feature")
+        if self.conditioning == "attention":
+            for key in (OBS_STATE, OBS_OBJECTS):
+                if key not in self.input_features:
+                    raise ValueError(f"conditioning='attention' needs the input {key!r}, got {sorted(self.input_features)}")
+            if self.image_widths[-1] != self.attention_dim:
+                raise ValueError(f"the last image width ({self.image_widths[-1]}) must equal the attention "
+                                 f"vector's {self.attention_dim} (Fig. 7 concatenates 44 with 44)")
+
+    @property
+    def camera_key(self) -> str:
+        return self.image_key or next(iter(self.image_features))
+
+    @property
+    def action_dim(self) -> int:
+        return self.action_feature.shape[0]
+
+    @property
+    def attention_dim(self) -> int:
+        """LP's context: attended row (5) + sentence (language_units) + start state."""
+        return 5 + self.language_units + self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def image_widths(self) -> list[int]:
+        if self.image_dims is not None:
+            return list(self.image_dims)
+        paper = PAPER_ATTENTION_IMAGE_DIMS if self.conditioning == "attention" else PAPER_LANGUAGE_IMAGE_DIMS
+        return list(paper)
+
+    @property
+    def head_widths(self) -> list[int]:
+        if self.head_dims is not None:
+            return list(self.head_dims)
+        return list(PAPER_ATTENTION_HEAD_DIMS if self.conditioning == "attention" else PAPER_LANGUAGE_HEAD_DIMS)
+
+    @property
+    def observation_delta_indices(self) -> list[int]:
+        return [-1, 0]
+
+    @property
+    def action_delta_indices(self) -> None:
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None

@@ -1,0 +1,250 @@
+"""FCVN (Deb, seed 000 §3.2-3.4): ResNet-18 features of frames t-1 and t -> dense stack -> 7 joints.
+
+The mainstream network (§4.4): ResNet-18's 512-d global feature of each frame, [f(t-1) ; f(t)]
+(1024-d), dense layers with ReLU. The conditioning vector joins it by concatenation:
+
+* ``language`` (Baseline 1, §3.3, Fig. 8): the averaged word embedding of the sentence (§3.1;
+  MiniLM's frozen 384-d token table stands in for GloVe-300) through a dense layer to 64 (§4.4),
+  concatenated after Fig. 8's 300-d layer. Fig. 8 declares ``Linear(300*300, 128)`` after that
+  concatenation, which cannot take the concatenated width; we read it as 300 + 64.
+* ``attention`` (Ours, §3.4, Fig. 7): LanguagePolicies' 44-d context [attended detection row ;
+  sentence ; start joints] of the episode's first frame (LP's module, imported, not copied),
+  concatenated with the mainstream's 44-d output.
+
+Both figures end ``h_t = linear5(x); output = linear(h_t)``: no ReLU between the last two layers
+(kept as written).
+"""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F  # noqa: N812
+from torch import Tensor, nn
+from torchvision.models import resnet18
+
+from lerobot.policies.pretrained import PreTrainedPolicy
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS, LanguagePoliciesConfig
+from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesModel
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import _batch_tasks as batch_tasks
+from lerobot_lang.policies.languagepolicies.processor_languagepolicies import lp_minmax_stats
+from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary
+
+from .configuration_fcvn import FCVNConfig
+
+RESNET_FEATURES = 512
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+FIRST_FRAME_CACHE_T = 2  # the episode cache is only read at frame 0: keep 2 steps per episode
+
+
+class ResNetTrunk(nn.Module):
+    """torchvision ResNet-18 without its classifier: (N, 3, H, W) in [0, 1] -> (N, 512)."""
+
+    def __init__(self, image_size: int):
+        super().__init__()
+        net = resnet18(weights=None)
+        self.body = nn.Sequential(*list(net.children())[:-1])
+        self.image_size = image_size
+        self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
+        self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
+
+    def load_torchvision_weights(self, path: str) -> None:
+        """A torchvision ``resnet18`` state dict (its ``fc.*`` classifier is dropped)."""
+        state = torch.load(path, map_location="cpu", weights_only=True)
+        named = dict(zip([n for n, _ in resnet18().named_children()][:-1], range(9), strict=True))
+        body = {f"{named[k.split('.')[0]]}.{k.split('.', 1)[1]}": v for k, v in state.items() if not k.startswith("fc.")}
+        self.body.load_state_dict(body)
+
+    def forward(self, images: Tensor) -> Tensor:
+        if images.shape[-2:] != (self.image_size, self.image_size):
+            images = F.interpolate(images, size=(self.image_size, self.image_size), mode="bilinear", align_corners=False)
+        return self.body((images - self.mean) / self.std).flatten(1)
+
+
+def dense_stack(widths: list[int], relu_last: bool) -> nn.Sequential:
+    """Linear layers ``widths[0] -> widths[1] -> ...``, ReLU after each (after the last if ``relu_last``)."""
+    layers: list[nn.Module] = []
+    for k, (a, b) in enumerate(zip(widths[:-1], widths[1:], strict=True)):
+        layers.append(nn.Linear(a, b))
+        if relu_last or k < len(widths) - 2:
+            layers.append(nn.ReLU())
+    return nn.Sequential(*layers)
+
+
+class AveragedWordEmbedding(nn.Module):
+    """Baseline 1's sentence feature (§3.1): the mean of its word embeddings (MiniLM's token table)."""
+
+    def __init__(self, max_tokens: int):
+        super().__init__()
+        self.vocabulary = MiniLMVocabulary()
+        self.embedding = FrozenEmbedding(self.vocabulary.table())
+        self.max_tokens = max_tokens
+
+    @property
+    def dim(self) -> int:
+        return self.embedding.table.shape[1]
+
+    def forward(self, sentences: list[str]) -> Tensor:
+        ids = torch.zeros(len(sentences), self.max_tokens, dtype=torch.long)
+        for row, sentence in enumerate(sentences):
+            tokens = self.vocabulary.ids(sentence)[: self.max_tokens]
+            ids[row, : len(tokens)] = torch.tensor(tokens, dtype=torch.long)
+        ids = ids.to(self.embedding.table.device)
+        valid = (ids != PAD_ID).unsqueeze(-1).float()
+        return (self.embedding(ids) * valid).sum(1) / valid.sum(1).clamp(min=1.0)
+
+
+def attention_lp_config(config: FCVNConfig) -> LanguagePoliciesConfig:
+    """The LP configuration whose language + attention modules FCVN uses."""
+    return LanguagePoliciesConfig(
+        input_features={k: config.input_features[k] for k in (OBS_STATE, OBS_OBJECTS)},
+        output_features={ACTION: config.input_features[OBS_STATE]},
+        device=config.device, text_encoder=config.text_encoder, max_tokens=config.max_tokens,
+        language_units=config.language_units, attention_units=config.attention_units,
+    )
+
+
+class FCVNModel(nn.Module):
+    """Trunk, mainstream dense stack, conditioning branch and head (Fig. 7 / Fig. 8)."""
+
+    def __init__(self, config: FCVNConfig):
+        super().__init__()
+        self.conditioning = config.conditioning
+        self.trunk = ResNetTrunk(config.image_size)
+        image = config.image_widths
+        self.image_mlp = dense_stack([2 * RESNET_FEATURES, *image], relu_last=True)
+        if config.conditioning == "language":
+            self.sentence = AveragedWordEmbedding(config.max_tokens)
+            self.language_dense = nn.Sequential(nn.Linear(self.sentence.dim, config.language_feature_dim), nn.ReLU())
+            condition_dim = config.language_feature_dim
+        else:
+            # LanguagePolicies' model, of which FCVN uses the language encoder and the attention
+            # (``perceive``); its controller layers stay unused.
+            self.lp = LanguagePoliciesModel(attention_lp_config(config))
+            condition_dim = config.attention_dim
+        head = config.head_widths
+        self.head = dense_stack([image[-1] + condition_dim, *head], relu_last=False)  # h_t = linear5(.), no ReLU
+        self.out = nn.Linear(head[-1], config.action_dim)
+
+    def condition(self, tasks: list[str], objects: Tensor | None, start: Tensor | None) -> tuple[Tensor, Tensor | None]:
+        """The per-episode vector: (B, 64) sentence feature, or (B, 44) attention context and its logits (B, N)."""
+        if self.conditioning == "language":
+            return self.language_dense(self.sentence(tasks)), None
+        return self.lp.perceive(self.lp.encode(tasks), objects, start)
+
+    def act(self, previous: Tensor, current: Tensor, condition: Tensor) -> Tensor:
+        """ResNet features (B, 512) of frames t-1 and t plus the conditioning -> (B, 7) next joints."""
+        mainstream = self.image_mlp(torch.cat([previous, current], dim=-1))
+        return self.out(self.head(torch.cat([mainstream, condition], dim=-1)))
+
+
+class FCVNPolicy(PreTrainedPolicy):
+    """FCVN for lerobot: frame pairs in training, a kept previous frame at inference.
+
+    Inference state (cleared by :meth:`reset`): the previous frame's ResNet feature and the episode's
+    conditioning vector (computed once, on the first frame, §3.3 / §3.4). ``last_attention`` holds the
+    attention's softmax over the detection rows for ``conditioning="attention"``.
+    """
+
+    config_class = FCVNConfig
+    name = "fcvn"
+
+    def __init__(self, config: FCVNConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs):
+        super().__init__(config)
+        config.validate_features()
+        self.config = config
+        self.model = FCVNModel(config)
+        if not config.pretrained_path:  # a restored checkpoint already holds these weights
+            self._load_initial_weights()
+        self.episodes = self._episode_cache(dataset_stats, dataset_meta)
+        self.reset()
+
+    def _load_initial_weights(self) -> None:
+        c = self.config
+        if c.backbone_weights_path:
+            self.model.trunk.load_torchvision_weights(c.backbone_weights_path)
+        if c.conditioning == "attention" and c.attention_checkpoint:
+            from lerobot_lang.policies.languagepolicies import LanguagePoliciesPolicy
+
+            self.model.lp.load_state_dict(LanguagePoliciesPolicy.from_pretrained(c.attention_checkpoint).model.state_dict())
+            self.model.lp.requires_grad_(not c.freeze_attention)
+
+    def _episode_cache(self, dataset_stats: dict | None, dataset_meta) -> EpisodeCache | None:
+        """Each training episode's first frame (attention conditioning only; None for inference)."""
+        if dataset_meta is None or self.config.conditioning != "attention":
+            return None
+        stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, self.config.min_norm_range)
+        return EpisodeCache.from_dataset(dataset_meta.root, stats, FIRST_FRAME_CACHE_T)
+
+    def get_optim_params(self):
+        return [p for p in self.parameters() if p.requires_grad]
+
+    def reset(self):
+        """Forget the episode: call at every environment reset."""
+        self._previous: Tensor | None = None
+        self._condition: Tensor | None = None
+        self.last_attention: Tensor | None = None
+
+    # ------------------------------------------------------------------------------ inference
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """One control step: (B, 7) normalised next joints (the postprocessor unnormalises them)."""
+        return self.predict_action_chunk(batch)[:, 0]
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """One step as a chunk of one, (B, 1, 7); keeps this frame's feature as the next step's t-1."""
+        self.eval()
+        image = batch[self.config.camera_key]
+        current = self.model.trunk(image)
+        if self._condition is None:
+            self._condition, logits = self._first_frame_condition(batch, image.shape[0])
+            self.last_attention = None if logits is None else torch.softmax(logits, dim=-1)
+        previous = current if self._previous is None else self._previous
+        self._previous = current
+        return self.model.act(previous, current, self._condition)[:, None]
+
+    def _first_frame_condition(self, batch: dict, batch_size: int) -> tuple[Tensor, Tensor | None]:
+        tasks = batch_tasks(batch, batch_size)
+        if self.config.conditioning == "language":
+            return self.model.condition(tasks, None, None)
+        objects = batch[OBS_OBJECTS].reshape(batch_size, -1, 5)
+        return self.model.condition(tasks, objects, batch[OBS_STATE])
+
+    # ------------------------------------------------------------------------------ training
+    def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
+        """MSE of the next joints (§4.4) on frame pairs (B, 2, ...), plus LP's attention loss when jointly trained."""
+        frames = batch[self.config.camera_key]
+        b = frames.shape[0]
+        features = self.model.trunk(frames.flatten(0, 1)).view(b, 2, -1)
+        tasks = batch_tasks(batch, b)
+        info: dict[str, float] = {}
+        attention_loss = frames.new_zeros(b)
+        if self.config.conditioning == "language":
+            condition, _ = self.model.condition(tasks, None, None)
+        else:
+            condition, attention_loss = self._episode_attention(batch["episode_index"], tasks)
+            info["attention_loss"] = attention_loss.detach().mean().item()
+        prediction = self.model.act(features[:, 0], features[:, 1], condition)
+        mse = ((prediction - batch[ACTION]) ** 2).mean(-1)
+        info["mse_loss"] = mse.detach().mean().item()
+        total = mse + self._attention_weight() * attention_loss
+        return (total if reduction == "none" else total.mean()), info
+
+    def _episode_attention(self, episode_index: Tensor, tasks: list[str]) -> tuple[Tensor, Tensor]:
+        """Context of each sample's episode at its first frame, and LP's attention cross-entropy (B,)."""
+        if self.episodes is None:
+            raise RuntimeError("conditioning='attention' trains on each episode's first frame: build the policy "
+                               "with dataset_meta (lerobot's make_policy passes it)")
+        draw = self.episodes.draw(episode_index.cpu(), paraphrase_prob=0.0).to(episode_index.device)
+        context, logits = self.model.condition(tasks, draw.objects[:, 0], draw.start)
+        loss = -(draw.target_slots[:, 0] * F.log_softmax(logits, dim=-1)).sum(-1)
+        return context, loss
+
+    def _attention_weight(self) -> float:
+        frozen = self.config.attention_checkpoint and self.config.freeze_attention
+        return 0.0 if frozen else self.config.attention_loss_weight
+

@@ -1,0 +1,147 @@
+"""Configuration of the recurrent VLN-BERT-style policy (``--policy.type=rvlnbert``).
+
+Hong et al., "VLN BERT: A Recurrent Vision-and-Language BERT for Navigation" (seed 004, appendix B)
+and the design of its code (seed-systems-facts §5.1), transferred to the tabletop: one learned state
+token carried through time, object tokens from the detection rows, a continuous joint head.
+Widths are scaled far down from BERT's 768 so that a step fits a 20 Hz loop on one CPU core.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamWConfig
+from lerobot.utils.constants import OBS_STATE
+
+from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
+
+N_CLASS_IDS = 24  # detection class ids 0..23 (the env's objects Box)
+
+
+@PreTrainedConfig.register_subclass("rvlnbert")
+@dataclass
+class RVLNBertConfig(PreTrainedConfig):
+    """Recurrent state-token transformer: instruction once, then per step state + object/patch tokens.
+
+    Inputs: ``observation.state`` (joints + gripper, min-max normalised), ``observation.objects``
+    (6x5 detection rows ``[class_id, ymin, xmin, ymax, xmax]``, raw), optionally one camera for a few
+    patch tokens, and the batch's ``task``. Output: the next normalised joint state (``action``).
+
+    Training under unmodified ``lerobot-train`` (truncated BPTT over windows): every sampled frame t
+    comes with the ``n_steps`` frames t-n+1..t (``observation_delta_indices`` and
+    ``action_delta_indices``). ``forward`` starts the state token at the instruction's [CLS] output at
+    the window's first frame and runs the window step by step, back-propagating through it. Frames
+    before the episode start (lerobot's ``*_is_pad``) keep the state at [CLS] and carry no loss, so a
+    window at an episode's start is exact; a later window starts from [CLS] instead of the true
+    carried state (the truncation). At inference the state is carried across ``select_action``
+    calls from the episode's first step; ``reset()`` forgets it.
+    """
+
+    n_obs_steps: int = 1
+    """lerobot's field; the window comes from ``observation_delta_indices`` instead."""
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.MIN_MAX,
+            "ACTION": NormalizationMode.MIN_MAX,
+        }
+    )
+    """State and action share LP's widened min-max range (LP's processor, reused); detection rows
+    stay raw (their boxes are already in [0, 1]); images keep [0, 1]."""
+
+    n_steps: int = 8
+    """Training window (truncated BPTT length). VLN-BERT trains on whole episodes of <= 15 actions."""
+
+    # Widths (VLN-BERT: 768-d, 12 heads, 9 language + 4 cross-modal layers; scaled down).
+    d_model: int = 64
+    """Token width."""
+    n_heads: int = 4
+    """Attention heads."""
+    ffn_dim: int = 128
+    """Feed-forward width of every layer."""
+    n_language_layers: int = 2
+    """Layers of the instruction transformer (run once per episode; PREVALENT 9)."""
+    n_layers: int = 2
+    """L cross-modal layers per step (cross-attend to language, self-attend, FFN; PREVALENT 4)."""
+    dropout: float = 0.1
+    """Dropout in the transformer layers."""
+    max_tokens: int = 24
+    """Instruction tokens (MiniLM WordPiece) after [CLS]; longer sentences are truncated."""
+
+    # Per-step tokens.
+    image_key: str | None = None
+    """Camera for the patch tokens; None takes the first image feature, if any."""
+    use_image: bool = True
+    """False: object tokens only (no patch tokens, no camera needed)."""
+    image_size: int = 64
+    """Square side the frame is resized to before the patch encoder."""
+    patch_grid: int = 2
+    """Patch tokens per step = patch_grid**2 (a small conv net pooled to a grid)."""
+
+    # Losses.
+    target_loss_weight: float = 0.5
+    """Auxiliary cross-entropy of the state->object attention logits against the target's row
+    (as LP's attention loss; the target-selection decision of B.2)."""
+
+    optimizer_lr: float = 3e-4
+    """AdamW learning rate (VLN-BERT 1e-5 at 768-d; a smaller model trains faster)."""
+    optimizer_weight_decay: float = 1e-4
+    """AdamW weight decay."""
+    optimizer_grad_clip_norm: float = 10.0
+    """Gradient clipping of lerobot's training loop."""
+    min_norm_range: float = 0.05
+    """Min-max ranges narrower than this are widened (LP's processor rule)."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.n_steps < 1:
+            raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
+        if self.d_model % self.n_heads:
+            raise ValueError(f"d_model ({self.d_model}) must be divisible by n_heads ({self.n_heads})")
+
+    def get_optimizer_preset(self) -> AdamWConfig:
+        return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
+                           grad_clip_norm=self.optimizer_grad_clip_norm)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        for key in (OBS_STATE, OBS_OBJECTS):
+            if key not in self.input_features:
+                raise ValueError(f"rvlnbert needs the input {key!r}, got {sorted(self.input_features)}")
+        objects = self.input_features[OBS_OBJECTS]
+        if len(objects.shape) != 2 or objects.shape[1] != 5:
+            raise ValueError(f"{OBS_OBJECTS} must be (n_detections, 5) rows, got shape {objects.shape}")
+        if self.action_feature is None:
+            raise ValueError("rvlnbert needs an 'action' output feature")
+        if self.use_image and self.image_key is not None and self.image_key not in self.image_features:
+            raise ValueError(f"image_key {self.image_key!r} is not an input; cameras: {sorted(self.image_features)}")
+
+    @property
+    def camera_key(self) -> str | None:
+        """The camera read for patch tokens, or None (no image, or ``use_image=False``)."""
+        if not self.use_image or not self.image_features:
+            return None
+        return self.image_key or next(iter(self.image_features))
+
+    @property
+    def state_dim(self) -> int:
+        return self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def action_dim(self) -> int:
+        return self.action_feature.shape[0]
+
+    @property
+    def observation_delta_indices(self) -> list[int]:
+        return list(range(1 - self.n_steps, 1))
+
+    @property
+    def action_delta_indices(self) -> list[int]:
+        return list(range(1 - self.n_steps, 1))
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
