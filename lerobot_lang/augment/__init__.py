@@ -1,0 +1,1 @@
+"""Data augmentation converters for LeRobot datasets (``lerobot-lang augment``): ASOR synthetic clutter."""
