@@ -82,10 +82,13 @@ def add_build(commands: argparse._SubParsersAction) -> None:
 BUILD_SIM_EXAMPLES = """\
 protocols (repeat --protocol for several):
   clutter[=N]                 N real 3D distractors, 0..8 (bare: 2)
-  disturbance[=move|knock]    the target is moved, or a held cup knocked away, mid-episode (bare: move)
+  disturbance[=move|push|knock]
+                              the target is moved mid-episode; or (TFA) the cup is pushed away as the
+                              gripper closes (push), or taken from the gripper once lifted (knock) (bare: move)
   illumination                random light colour and direction
   vocabulary=train|heldout    train words or LanguagePolicies' held-out test words
   interjection                the command changes to another target mid-episode
+  visual_distractor           a textured box crosses the camera view once, touching nothing
 
 examples:
   lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/tabletop_pick
@@ -403,5 +406,5 @@ def run_bench(args: argparse.Namespace) -> int:
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_demo, add_build, add_viz, add_bench]
 BUILD_SOURCES: list[Callable[[argparse._SubParsersAction], None]] = [add_build_sim]
 # Commands defined beside the code they drive; each module has ``add_parser(subparsers)``.
-COMMAND_MODULES: tuple[str, ...] = ("lerobot_lang.check", "lerobot_lang.augment.cli")
-BUILD_SOURCE_MODULES: tuple[str, ...] = ()
+COMMAND_MODULES: tuple[str, ...] = ("lerobot_lang.check", "lerobot_lang.augment.cli", "lerobot_lang.hub")
+BUILD_SOURCE_MODULES: tuple[str, ...] = ("dataset_builders.languagepolicies", "dataset_builders.asor")

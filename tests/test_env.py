@@ -94,8 +94,11 @@ def test_physics_blow_up_is_reported_and_reset_recovers(monkeypatch):
 
 
 def test_protocol_parsing_and_errors():
-    p = parse_protocols(["clutter=3", "disturbance=knock", "illumination", "vocabulary=heldout", "interjection"])
-    assert p == Protocol(clutter=3, disturbance="knock", illumination=True, vocabulary="heldout", interjection=True)
+    p = parse_protocols(["clutter=3", "disturbance=knock", "illumination", "vocabulary=heldout", "interjection",
+                         "visual_distractor"])
+    assert p == Protocol(clutter=3, disturbance="knock", illumination=True, vocabulary="heldout", interjection=True,
+                         visual_distractor=True)
+    assert parse_protocols(["disturbance=push"]).disturbance == "push"
     for bad in (["shaking"], ["clutter=x"], ["disturbance=shake"], ["vocabulary=klingon"], ["illumination=2"]):
         with pytest.raises(ValueError):
             parse_protocols(bad)
@@ -126,10 +129,44 @@ def test_interjection_changes_the_command_mid_episode_and_expert_follows():
     assert all(parse_command(s.text, scene).target_index == rec.spec["final"]["target_index"] for s in after)
 
 
-@pytest.mark.parametrize("disturbance", ["move", "knock"])
+@pytest.mark.parametrize("disturbance", ["move", "knock", "push"])
 def test_expert_recovers_from_disturbance(disturbance):
     rec = collect_episode("pick", seed=4, protocol=Protocol(disturbance=disturbance))
-    assert rec.success and rec.info["replans"] >= 1
+    assert rec.success and rec.info["replans"] >= 1 and rec.info["disturbed"]
+
+
+def test_push_disturbance_moves_the_cup_away_as_the_gripper_closes():
+    env = LangTabletopEnv("pick", protocol=Protocol(disturbance="push"), terminate_on_success=False)
+    env.reset(seed=4)
+    expert = ExpertController(env)
+    before = env.sim.object_pos(env.cup_index)[:2].copy()
+    while env.events:
+        _, _, _, _, info = env.step(expert.act()[0])
+    moved = env.sim.object_pos(env.cup_index)[:2] - before
+    assert info["disturbed"] and 0.06 < np.linalg.norm(moved) < 0.11
+    assert env.sim.gripper >= 0.1 and env.sim.held is None
+    assert moved @ before > 0  # pushed away from the robot's base, never under the arm
+    env.close()
+
+
+def test_visual_distractor_crosses_the_view_without_touching_anything():
+    from lerobot_lang.envs.scene import gorilla_position
+
+    env = LangTabletopEnv("pick", protocol=Protocol(visual_distractor=True))
+    env.reset(seed=3)
+    path = env.sim.layout.extra["gorilla"]
+    gorilla = env.sim.model.geom("gorilla")
+    assert gorilla.contype[0] == 0 and gorilla.conaffinity[0] == 0
+    assert gorilla_position(path, path["t0"] - 1)[0] > 5  # parked out of view before and after its crossing
+    objects_before = [env.sim.object_pos(k).copy() for k in range(len(env.scene))]
+    frames = {}
+    for t in range(path["t0"] + path["steps"] // 2):
+        obs, *_ = env.step(env.home.tolist() + [0.0])  # the arm holds still at home
+        frames[env.t] = obs["pixels"]["top"].astype(int)
+    assert np.abs(frames[env.t] - frames[1]).mean() > 2  # the box is in the picture mid-crossing
+    for k, pos in enumerate(objects_before):
+        np.testing.assert_allclose(env.sim.object_pos(k), pos, atol=2e-3)
+    env.close()
 
 
 @pytest.mark.parametrize("task", TASKS)

@@ -37,13 +37,17 @@ class LangTabletopEnvConfig(EnvConfig):
     clutter: int = 0
     """Protocol: number of real 3D distractors (plate, box, ring, dumbbell)."""
     disturbance: str | None = None
-    """Protocol: None, "move" (the target jumps mid-episode) or "knock" (the held cup is knocked out)."""
+    """Protocol: None, "move" (the target jumps mid-episode), "push" (the target cup is pushed away as the
+    gripper starts to close: TFA's disturbance (a)) or "knock" (the held cup is taken from the gripper
+    and put back on the table: TFA's disturbance (b))."""
     illumination: bool = False
     """Protocol: random light colour and direction."""
     vocabulary: str = "train"
     """Protocol: "train" words or LP's "heldout" test words."""
     interjection: bool = False
     """Protocol: the command changes to another target mid-episode."""
+    visual_distractor: bool = False
+    """Protocol: a textured box (TFA's "gorilla") crosses the view once without touching anything."""
     terminate_on_success: bool = True
     """End the episode at the first successful step."""
     subtask_commands: bool = False
@@ -81,7 +85,8 @@ class LangTabletopEnvConfig(EnvConfig):
     @property
     def protocol(self) -> Protocol:
         return Protocol(clutter=self.clutter, disturbance=self.disturbance, illumination=self.illumination,
-                        vocabulary=self.vocabulary, interjection=self.interjection)
+                        vocabulary=self.vocabulary, interjection=self.interjection,
+                        visual_distractor=self.visual_distractor)
 
     @property
     def package_name(self) -> str:

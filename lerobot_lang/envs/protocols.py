@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
 
-DISTURBANCE_KINDS = ("move", "knock")
+DISTURBANCE_KINDS = ("move", "knock", "push")
 VOCABULARIES = ("train", "heldout")
 
 
@@ -13,11 +13,15 @@ class Protocol:
     """Which perturbations an episode uses.
 
     clutter: number of real 3D distractors (plate, box, ring, dumbbell) added to the scene.
-    disturbance: None, "move" (the target object is moved mid-episode) or "knock" (a held cup is
-        knocked out of the gripper mid-episode).
+    disturbance: None, "move" (the target object is moved mid-episode), "push" (the target cup is
+        pushed 7-10 cm just as the gripper starts to close on it: TFA's disturbance (a), seed 001
+        ch. 4) or "knock" (the held cup is taken out of the gripper once lifted and put back on the
+        table: TFA's disturbance (b)). A success after the disturbance counts as a recovery.
     illumination: random light colour and direction.
     vocabulary: "train" words or LP's "heldout" test words in the sentence.
     interjection: the command changes to another target mid-episode.
+    visual_distractor: a checker-textured box (TFA's "gorilla") crosses the camera view once,
+        above the table; it has no collision geometry, so it never touches the task.
     """
 
     clutter: int = 0
@@ -25,6 +29,7 @@ class Protocol:
     illumination: bool = False
     vocabulary: str = "train"
     interjection: bool = False
+    visual_distractor: bool = False
 
     def __post_init__(self):
         if not isinstance(self.clutter, int) or not 0 <= self.clutter <= 8:
@@ -51,13 +56,15 @@ class Protocol:
             out.append(f"vocabulary={self.vocabulary}")
         if self.interjection:
             out.append("interjection")
+        if self.visual_distractor:
+            out.append("visual_distractor")
         return out
 
 
 def parse_protocols(items: list[str] | None) -> Protocol:
     """Parse CLI items such as ``["clutter=3", "disturbance=move", "illumination", "vocabulary=heldout"]``.
 
-    A bare name switches a boolean on (``illumination``, ``interjection``); ``clutter`` alone means 2
+    A bare name switches a boolean on (``illumination``, ``interjection``, ``visual_distractor``); ``clutter`` alone means 2
     distractors and ``disturbance`` alone means ``move``.
     """
     known = {f.name for f in fields(Protocol)}

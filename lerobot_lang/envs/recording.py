@@ -25,7 +25,7 @@ import numpy as np
 from lerobot_lang.envs.episode import to_jsonable
 
 SUMMARY_KEYS = ("grasped", "balls_dropped", "balls_in_target", "tcp_to_target", "lp_distance_xy", "closest_at_grasp",
-                "closest_at_drop", "target_index", "pick_done", "physics_unstable")
+                "closest_at_drop", "target_index", "pick_done", "physics_unstable", "disturbed")
 
 
 class EpisodeRecorder:

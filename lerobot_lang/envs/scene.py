@@ -116,7 +116,8 @@ def sample_positions(rng: np.random.Generator, n: int, taken: list[np.ndarray] |
     return out
 
 
-def sample_layout(rng: np.random.Generator, clutter: int = 0, illumination: bool = False) -> SceneLayout:
+def sample_layout(rng: np.random.Generator, clutter: int = 0, illumination: bool = False,
+                  visual_distractor: bool = False) -> SceneLayout:
     """LP's scene draw (1-2 cups, n_bowls in [n_cups, 4]) plus ``clutter`` distractor shapes."""
     specs = sample_lp_objects(rng)
     specs = [specs[i] for i in rng.permutation(len(specs))]  # detection slots must not reveal the type
@@ -133,7 +134,39 @@ def sample_layout(rng: np.random.Generator, clutter: int = 0, illumination: bool
         d[2] = -abs(d[2]) - 0.5
         layout.light_dir = tuple(d / np.linalg.norm(d))
         layout.light_rgb = tuple(rng.uniform(0.3, 1.0, size=3))
+    if visual_distractor:
+        layout.extra["gorilla"] = sample_gorilla_path(rng)
     return layout
+
+
+GORILLA_HALF = (0.07, 0.07, 0.1)  # m: the visual distractor box
+GORILLA_Z = 0.45  # m above the table: under the top camera, above the cups the arm lifts
+
+
+def sample_gorilla_path(rng: np.random.Generator) -> dict:
+    """A straight crossing of the top camera's view (TFA's "gorilla" test): from one side of the
+    workspace to the opposite one, starting at step 3-20 and lasting 30-50 steps (a pick takes the expert about 50)."""
+    angle = rng.uniform(0, 2 * np.pi)
+    centre = np.array([-0.3, -0.3]) + rng.uniform(-0.15, 0.15, size=2)
+    half = 0.75 * np.array([np.cos(angle), np.sin(angle)])
+    return {"start": (centre - half).tolist(), "end": (centre + half).tolist(),
+            "t0": int(rng.integers(3, 21)), "steps": int(rng.integers(30, 51))}
+
+
+def gorilla_position(path: dict, t: int) -> np.ndarray:
+    """Where the distractor is at step ``t``: on its crossing, else parked far out of view."""
+    s = (t - path["t0"]) / path["steps"]
+    if not 0.0 <= s <= 1.0:
+        return np.array([6.0, 6.0, GORILLA_Z])
+    xy = (1 - s) * np.asarray(path["start"]) + s * np.asarray(path["end"])
+    return np.array([xy[0], xy[1], GORILLA_Z])
+
+
+def _gorilla_xml() -> str:
+    # contype/conaffinity 0: no collision at all, so it can only occlude, never touch the task.
+    return (f'<body name="gorilla" mocap="true" pos="6 6 {GORILLA_Z}">'
+            f'<geom name="gorilla" type="box" size="{_fmt(GORILLA_HALF)}" material="gorilla" contype="0" conaffinity="0"/>'
+            '</body>')
 
 
 # ----------------------------------------------------------------------------------------------
@@ -292,6 +325,7 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
     """The whole scene as an MJCF string. Shadows and multisampling are off (≈1 ms / frame on CPU)."""
     h, w = camera_size
     objects = "\n".join(_object_xml(o) for o in layout.objects)
+    gorilla = _gorilla_xml() if "gorilla" in layout.extra else ""
     balls = "\n".join(_balls_xml(o) for o in layout.objects if o.spec.kind == "cup")
     front = ('<camera name="front" pos="0.55 -1.35 0.95" xyaxes="0.85 0.53 0 -0.2 0.32 0.93" fovy="50"/>'
              if front_camera else "")
@@ -312,6 +346,10 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
     <headlight ambient="0.35 0.35 0.35" diffuse="0.4 0.4 0.4" specular="0 0 0"/>
   </visual>
   <default><geom solimp="0.95 0.99 0.001" solref="0.004 1"/></default>
+  <asset>
+    <texture name="gorilla" type="2d" builtin="checker" rgb1="0.1 0.1 0.1" rgb2="0.95 0.55 0.1" width="32" height="32"/>
+    <material name="gorilla" texture="gorilla" texrepeat="2 2"/>
+  </asset>
   <worldbody>
     <light name="sun" directional="true" pos="0 0 3" dir="{_fmt(layout.light_dir)}" diffuse="{_fmt(layout.light_rgb)}" castshadow="false"/>
     <geom name="table" type="plane" size="{TABLE_HALF} {TABLE_HALF} 0.05" rgba="0.62 0.5 0.38 1" {_layer(_TABLE)}/>
@@ -320,6 +358,7 @@ def build_mjcf(layout: SceneLayout, camera_size: tuple[int, int] = (128, 128), f
     {_arm_xml()}
     {objects}
     {balls}
+    {gorilla}
   </worldbody>
   <equality>
     {welds}

@@ -22,6 +22,8 @@ from lerobot_lang.language import generate_sentence, interjection_sentence, make
 
 TASKS = ("pick", "pour", "pick_pour", "push")
 ENV_FPS = sc.CONTROL_HZ
+PUSH_TRIGGER_CLOSURE = 0.1  # commanded gripper closure at which the "push" disturbance fires
+PUSH_MAX_RADIUS = 0.94  # m from the base: a pushed cup may land a little beyond LP's 0.9 m, still in reach
 MAX_EPISODE_STEPS = {"pick": 200, "pour": 200, "pick_pour": 360, "push": 200}
 PUSH_SUCCESS_DISTANCE = 0.08  # m moved to the right (+x, image right) for push success
 PUSH_MAX_DRIFT = 0.5  # |sideways| / rightward motion: the push must head within ~27 deg of "right"
@@ -68,11 +70,14 @@ class LangTabletopEnv(gym.Env):
             self.sim.close()
         rng = self.np_random
         for _ in range(100):
-            layout = sc.sample_layout(rng, self.protocol.clutter, self.protocol.illumination)
+            layout = sc.sample_layout(rng, self.protocol.clutter, self.protocol.illumination,
+                                      self.protocol.visual_distractor)
             candidates = self._candidates(layout)
             if len(candidates) >= (2 if self.protocol.interjection else 1):
                 break
         self.sim = TabletopSim(layout, self.camera_size, self.cameras)
+        self.t = 0
+        self._move_gorilla()
         self.scene = layout.specs
         self.task_spec = make_spec(self.task, self.scene, rng, target_index=int(rng.choice(candidates)))
         self.task_description = generate_sentence(self.task_spec, self.scene, rng, self.protocol.vocabulary)
@@ -115,6 +120,7 @@ class LangTabletopEnv(gym.Env):
         self.drop_xy: np.ndarray | None = None
         self.pick_done = False
         self.physics_unstable = False
+        self.disturbed = False  # a disturbance event actually moved an object
         self._last_gripper = self.sim.gripper
 
     def _start_with_cup_in_hand(self) -> None:
@@ -134,14 +140,15 @@ class LangTabletopEnv(gym.Env):
         typical = {"pick": 75, "pour": 70, "pick_pour": 150, "push": 80}[self.task]
         if self.protocol.disturbance == "move" or (self.protocol.disturbance and self.task in ("pour", "push")):
             self.events.append((int(typical * rng.uniform(0.2, 0.35)), "move"))
-        elif self.protocol.disturbance == "knock":
-            self.events.append((-1, "knock"))  # fires once the cup is lifted
+        elif self.protocol.disturbance in ("knock", "push"):
+            self.events.append((-1, self.protocol.disturbance))  # knock: once the cup is lifted; push: as the grasp closes
         if self.protocol.interjection:
             self.events.append((int(typical * rng.uniform(0.15, 0.3)), "interjection"))
 
     # ------------------------------------------------------------------------------ stepping
     def step(self, action):
         action = self._validate_action(action)
+        self._move_gorilla()
         try:
             self.sim.step(action)
         except PhysicsUnstable as err:
@@ -169,7 +176,8 @@ class LangTabletopEnv(gym.Env):
     def _fire_events(self) -> None:
         for when, kind in list(self.events):
             lifted = self.sim.held == self.cup_index and self.sim.object_pos(self.cup_index)[2] > 0.08
-            if (kind == "knock" and lifted) or (kind != "knock" and self.t == when):
+            due = {"knock": lifted, "push": kind == "push" and self._closing_on_cup()}.get(kind, self.t == when)
+            if due:
                 self.events.remove((when, kind))
                 getattr(self, f"_event_{kind}")()
 
@@ -179,6 +187,7 @@ class LangTabletopEnv(gym.Env):
         if self.sim.held == k:
             return
         self._teleport(k, self._free_spot(k))
+        self.disturbed = True
 
     def _free_spot(self, k: int) -> np.ndarray:
         """A new place for object k under LP's distance rules (for push: one the push can reach)."""
@@ -191,11 +200,56 @@ class LangTabletopEnv(gym.Env):
                 return xy
         return self.sim.object_pos(k)[:2]
 
+    def _closing_on_cup(self) -> bool:
+        """The gripper has started to close around the (not yet held) target cup."""
+        tcp, cup = self.sim.tcp(), self.sim.object_pos(self.cup_index)
+        return (self.sim.held is None and self.sim.gripper >= PUSH_TRIGGER_CLOSURE
+                and np.linalg.norm(tcp[:2] - cup[:2]) < 0.06 and tcp[2] < cup[2] + 0.15)
+
+    def _event_push(self) -> None:
+        """TFA's disturbance (a): the cup is pushed 7-10 cm across the table just before the grasp closes.
+
+        The push goes away from the robot's base (the arm reaches over the inner side) and must leave
+        the cup touching nothing but the table and its own balls."""
+        k = self.cup_index
+        xy = self.sim.object_pos(k)[:2].copy()
+        outward = xy / np.linalg.norm(xy)
+        others = [self.sim.object_pos(j)[:2] for j in range(len(self.scene)) if j != k]
+        for _ in range(100):
+            angle, dist = self.np_random.uniform(-np.pi / 2, np.pi / 2), self.np_random.uniform(0.07, 0.10)
+            c, s_ = np.cos(angle), np.sin(angle)
+            new = xy + dist * np.array([c * outward[0] - s_ * outward[1], s_ * outward[0] + c * outward[1]])
+            r = float(np.hypot(*new))
+            if not (sc.RADIUS_RANGE[0] <= r <= PUSH_MAX_RADIUS and not (new[0] > 0 and new[1] > 0)
+                    and all(np.linalg.norm(new - q) > 0.6 * sc.MIN_SEPARATION for q in others)):
+                continue
+            self._teleport(k, new)
+            if not self._cup_touches_something(k):
+                self.disturbed = True
+                return
+        self._teleport(k, xy)  # no free spot outward (a cup at the edge of reach): not disturbed
+
+    def _cup_touches_something(self, k: int) -> bool:
+        """Whether object k is in contact with anything but the table and its own balls."""
+        m, d = self.sim.model, self.sim.data
+        own = {int(self.sim.obj_bodies[k]), 0, *map(int, self.sim.ball_bodies.get(k, []))}
+        for c in d.contact[:d.ncon]:
+            bodies = {int(m.geom_bodyid[c.geom1]), int(m.geom_bodyid[c.geom2])}
+            if int(self.sim.obj_bodies[k]) in bodies and not bodies <= own:
+                return True
+        return False
+
+    def _move_gorilla(self) -> None:
+        """The visual distractor's crossing (a mocap body, no collisions)."""
+        if "gorilla" in self.sim.layout.extra:
+            self.sim.data.mocap_pos[0] = sc.gorilla_position(self.sim.layout.extra["gorilla"], self.t)
+
     def _event_knock(self) -> None:
         """Disturbance: the held cup is knocked out of the gripper and lands upright near its start."""
         k = self.cup_index
         self.sim.release()
         self._teleport(k, self._free_spot(k))
+        self.disturbed = True
 
     def _teleport(self, k: int, xy: np.ndarray) -> None:
         """Move object k (and, for a cup, its balls) upright to ``xy`` on the table."""
@@ -321,6 +375,7 @@ class LangTabletopEnv(gym.Env):
             "target_index": int(target),
             "pick_done": bool(self.pick_done),
             "physics_unstable": bool(self.physics_unstable),
+            "disturbed": bool(self.disturbed),
         }
 
     def _lp_distance_xy(self, target: int) -> float:
