@@ -10,6 +10,9 @@ What a build leaves at OUT (everything but ``meta/lerobot_lang/`` is lerobot's o
          "subtasks": [{"start", "end", "text"}], "interjections": [{"frame", "text"}], "info"}
     meta/lerobot_lang/build.json     {"command", "repo_id", "fps", "robot_type", "total_episodes",
                                       "total_frames", "versions", ...builder params}
+    meta/lerobot_lang/episode_files/ files stored once per episode, not per frame (a
+                                     :class:`RecordWithFiles`' ``files``, e.g. LanguagePolicies' single
+                                     image); the builder says in the episode's ``info`` which are whose
 
 Why a sidecar for the task spec: ``meta/info.json`` is parsed into lerobot's ``DatasetInfo``, which
 drops unknown keys, and ``meta/episodes`` parquet files are rewritten (unknown columns lost) by
@@ -60,7 +63,7 @@ import shutil
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
 from concurrent.futures import ProcessPoolExecutor
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from multiprocessing import get_context
 from pathlib import Path
 
@@ -89,6 +92,7 @@ OBJECT_FIELDS = ["class_id", "ymin", "xmin", "ymax", "xmax"]
 IMAGE_PREFIX = "observation.images."
 SIDECAR_DIR = Path("meta/lerobot_lang")
 EPISODES_FILE = SIDECAR_DIR / "episodes.jsonl"
+EPISODE_FILES_DIR = SIDECAR_DIR / "episode_files"
 BUILD_FILE = SIDECAR_DIR / "build.json"
 VERSIONED_PACKAGES = ("lerobot_policy_lang", "lerobot", "mujoco", "numpy", "torch", "av", "pyarrow")
 RecordsFactory = Callable[[Sequence[int]], Iterable[EpisodeRecord]]
@@ -104,6 +108,16 @@ class _WriteOptions:
     features: dict | None
     robot_type: str
     video_codec: str | None
+
+
+@dataclass
+class RecordWithFiles(EpisodeRecord):
+    """An :class:`EpisodeRecord` plus files stored once for the episode under ``EPISODE_FILES_DIR``.
+
+    ``files`` maps a relative POSIX path (unique in the dataset, no ``..``) to the file's bytes.
+    """
+
+    files: dict[str, bytes] = field(default_factory=dict)
 
 
 # ---------------------------------------------------------------- public API
@@ -213,6 +227,7 @@ def write_sharded(
         dataset = workspace / "dataset"
         shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
         _merge_shards(shard_roots, dataset, repo_id)
+        _merge_episode_files(shard_roots, dataset)
         _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
         _publish(dataset, out, workspace, overwrite)
     return out
@@ -318,6 +333,7 @@ def _write_frames(
         for index, record in enumerate(itertools.chain([first], records)):
             _check_record(record, features, index)
             _add_episode(dataset, record)
+            _write_episode_files(root, record, index)
             entries.append(_episode_entry(record, index))
             bar.update()
     except BaseException:
@@ -358,6 +374,19 @@ def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord) -> None:
         frame = {key: array[t] for key, array in record.frames.items()}
         dataset.add_frame({**frame, "task": record.task})
     dataset.save_episode()
+
+
+def _write_episode_files(root: Path, record: EpisodeRecord, index: int) -> None:
+    """Write a :class:`RecordWithFiles`' files under ``root/EPISODE_FILES_DIR`` (never overwriting one)."""
+    for name, data in getattr(record, "files", {}).items():
+        parts = Path(name).parts
+        if not parts or Path(name).is_absolute() or ".." in parts:
+            raise ValueError(f"episode {index}: episode file name {name!r} must be a relative path without '..'")
+        path = root / EPISODE_FILES_DIR / name
+        if path.exists():
+            raise ValueError(f"episode {index}: two episodes have the episode file {name!r}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_bytes(data)
 
 
 def _episode_entry(record: EpisodeRecord, index: int) -> dict:
@@ -453,6 +482,18 @@ def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
     _rewrite_data_files(dataset, lambda table: table.cast(schema))
 
 
+def _merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:
+    """Move each shard's episode files into the merged dataset (``aggregate_datasets`` skips them)."""
+    for shard in shard_roots:
+        source = shard / EPISODE_FILES_DIR
+        for path in sorted(p for p in source.rglob("*") if p.is_file()) if source.is_dir() else []:
+            target = dataset / EPISODE_FILES_DIR / path.relative_to(source)
+            if target.exists():
+                raise ValueError(f"two episodes have the episode file {path.relative_to(source).as_posix()!r}")
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(path, target)
+
+
 def _without_extension_types(table: pa.Table) -> pa.Table:
     columns = [
         pa.chunked_array([chunk.storage for chunk in column.chunks], type=column.type.storage_type)
@@ -473,7 +514,7 @@ def _rewrite_data_files(root: Path, transform: Callable[[pa.Table], pa.Table]) -
 
 def _finish_dataset(dataset: Path, entries: list[dict], workspace: Path, build: dict) -> None:
     """Write the sidecar files and lerobot's language columns into the finished frames."""
-    (dataset / SIDECAR_DIR).mkdir(parents=True)
+    (dataset / SIDECAR_DIR).mkdir(parents=True, exist_ok=True)  # episode files may be there already
     lines = "".join(json.dumps(entry, sort_keys=True, ensure_ascii=False) + "\n" for entry in entries)
     (dataset / EPISODES_FILE).write_text(lines, encoding="utf-8")
     (dataset / BUILD_FILE).write_text(json.dumps(build, indent=2, sort_keys=True) + "\n", encoding="utf-8")

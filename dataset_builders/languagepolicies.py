@@ -1,0 +1,562 @@
+"""LanguagePolicies' raw demonstration JSON as a LeRobot dataset (``lerobot-lang build languagepolicies``).
+
+Input (seed-systems-facts §1.6): a folder tree of sub-task files ``<scene>_1.json`` (pick) and
+``<scene>_2.json`` (pour). Every sub-task file becomes one episode, in the order of their paths
+relative to ``--src``; other ``.json`` files are skipped and counted.
+
+Per episode:
+
+* ``observation.state`` float32[7] = ``state/raw`` columns [0..5, 30] (six UR5 joints in rad and the
+  gripper), one frame per recorded sim step; ``action`` = the next frame's state, as LP trains
+  (``robot/trajectory/out``); the last frame's action is its own state (LP repeats the last row).
+* ``observation.objects`` float32[6,5], LP's detection rows ``[class_id, ymin, xmin, ymax, xmax]``,
+  the same on every frame. Only the class ids are derivable from the scene (``ints``: bowl id = class
+  id, cup id + 20, as LP's one-hot); the boxes are 0 because LP's camera calibration is only in the
+  GDrive scene file. Rows follow ``ints`` (bowls, then cups); unused rows are all 0.
+* ``task`` = ``voice`` (LP's own sentence, verbatim). One ``subtask`` row (the sentence, from frame 0)
+  and a spec (:class:`~lerobot_lang.language.sentences.TaskSpec`: action pick | pour, the target's
+  index in the scene, amount "little" if ``amount`` < 150 else "all", as LP's ``voice.py``). The
+  pick/pour pairing is in ``info``: ``scene_id``, ``phase`` and ``pair`` (the partner file, or None
+  if it is missing, counted as unpaired).
+* The one image LP captured at sub-task start (320x569 BGR) is NOT a per-frame video: it is stored
+  once, as an RGB PNG (lossless), with the planned ``trajectory`` (for LP's MAE metric) and the full
+  32-d ``state/raw`` as ``.npy`` files, under ``meta/lerobot_lang/episode_files/<file path without
+  .json>/{image.png,trajectory.npy,state_raw.npy}``; ``info["files"]`` gives the dataset-relative
+  paths. The scene's object table (``ints``/``floats``: LP id, class id, kind, colour, size, shape,
+  x, y, yaw in the robot frame) is in ``info["objects"]``.
+* ``voice`` is parsed with our parser (:func:`~lerobot_lang.language.parser.parse_command`); a
+  sentence it cannot read, or that names another action, target or amount than the file records,
+  is a warning (kept in ``info["warnings"]``, counted in the summary), not an error.
+
+``fps`` is not in LP's code (the CoppeliaSim step time is in the GDrive scene only); ``--fps``
+defaults to 20, the control rate DESIGN.md states for LP's scene and our sim.
+
+Safety: JSON is parsed as data, ``.npy`` is read with ``allow_pickle=False`` and nothing else is
+loaded. A pickle file (``*.pkl``, e.g. LP's ``normalization_v2.pkl``) in ``--src`` stops the build
+unless ``--allow-pickle`` is given, because unpickling runs code; with it, ``normalization_v2.pkl``
+(min/max of the 7 training columns) is read into ``build.json`` and other pickles are skipped.
+Symlinks that resolve outside ``--src`` are refused; symlinked folders are not followed.
+
+Bad input (malformed JSON, a missing or ill-shaped field, NaN, an empty or non-ASCII sentence, a
+wrong image size, ...) stops the build with one line naming the file and field; nothing is written.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import io
+import json
+import math
+import os
+import pickle
+import shlex
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lang.language.catalog import ObjectSpec, object_from_class_id
+from lerobot_lang.language.sentences import TaskSpec
+
+DEFAULT_FPS = 20
+STATE_COLUMNS = [0, 1, 2, 3, 4, 5, 30]  # six joint positions + gripper position (facts §1.6)
+RAW_STATE_WIDTH = 32
+IMAGE_SHAPE = (320, 569, 3)
+MAX_OBJECTS = 6  # LP's detector slots
+PHASES = {"1": "pick", "2": "pour"}
+PHASE_TARGET_TYPE = {"pick": "cup", "pour": "bowl"}
+LITTLE_BELOW_DEGREES = 150  # voice.py: amount < 150 -> "little"
+CUP_CLASS_OFFSET = 20
+NORMALIZATION_FILE = "normalization_v2.pkl"
+PICKLE_SUFFIXES = (".pkl", ".pickle")
+MAX_WARNINGS_SHOWN = 20
+FEATURES = {
+    "observation.state": {"dtype": "float32", "shape": (7,), "names": ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]},
+    "action": {"dtype": "float32", "shape": (7,), "names": ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]},
+    "observation.objects": {
+        "dtype": "float32",
+        "shape": (MAX_OBJECTS, 5),
+        "names": ["class_id", "ymin", "xmin", "ymax", "xmax"],
+    },
+}
+
+
+class SourceError(ValueError):
+    """A source file is unusable: the message names the file and the field."""
+
+
+@dataclass(frozen=True)
+class SubtaskFile:
+    """One ``<scene>_<1|2>.json`` file found under ``--src``."""
+
+    path: Path
+    relative: str  # POSIX path relative to --src
+    scene_id: str
+    phase: str  # "pick" | "pour"
+    pair: str | None  # the partner file's relative path
+
+
+@dataclass(frozen=True)
+class SourceScan:
+    """What :func:`scan_source` found."""
+
+    files: tuple[SubtaskFile, ...]
+    skipped_json: tuple[str, ...]
+    pickles: tuple[str, ...]
+    normalization: Path | None
+
+
+@dataclass(frozen=True)
+class LPBuildReport:
+    """What a LanguagePolicies build produced."""
+
+    out: Path
+    episodes: int
+    frames: int
+    unpaired: int
+    skipped_json: int
+    skipped_pickles: int
+    warnings: tuple[str, ...]
+    seconds: float
+
+    def summary(self) -> str:
+        return (
+            f"wrote {self.episodes} LanguagePolicies episodes ({self.frames} frames) to {self.out} in "
+            f"{self.seconds:.1f}s; {self.unpaired} without their pick/pour partner; skipped "
+            f"{self.skipped_json} other .json and {self.skipped_pickles} pickle files; "
+            f"{len(self.warnings)} sentence warnings"
+        )
+
+
+# ---------------------------------------------------------------- build
+
+
+def build_languagepolicies(
+    src: Path,
+    out: Path,
+    *,
+    fps: int = DEFAULT_FPS,
+    workers: int = 1,
+    overwrite: bool = False,
+    allow_pickle: bool = False,
+    repo_id: str | None = None,
+) -> LPBuildReport:
+    """Convert every LP sub-task file under ``src`` into one LeRobot dataset at ``out``.
+
+    Raises :class:`SourceError` (bad source) or :class:`FileExistsError` (``out``); nothing is then
+    written.
+    """
+    if not _is_int(fps) or fps < 1 or not _is_int(workers) or workers < 1:
+        raise SourceError(f"fps and workers must be integers >= 1, got fps={fps!r}, workers={workers!r}")
+    scan = scan_source(src)
+    if scan.pickles and not allow_pickle:
+        raise SourceError(
+            f"{scan.pickles[0]}: pickle files can run code when loaded; pass --allow-pickle to read "
+            f"{NORMALIZATION_FILE} (other pickles are then skipped)"
+        )
+    normalization = read_normalization(scan.normalization) if scan.normalization and allow_pickle else None
+    from dataset_builders.writer import check_output_dir, read_episode_entries, write_sharded  # imports lerobot
+
+    out = check_output_dir(out, overwrite)
+    started = time.monotonic()
+    write_sharded(
+        functools.partial(subtask_records, files=scan.files),
+        len(scan.files),
+        out,
+        workers=workers,
+        repo_id=repo_id or f"local/{out.name}",
+        fps=fps,
+        build_command=shlex.join(lp_command(src, out, fps, workers, allow_pickle)),
+        features=FEATURES,
+        robot_type="ur5_languagepolicies",
+        overwrite=overwrite,
+        build_info={"builder": "languagepolicies", "src": str(Path(src).resolve()), "normalization": normalization},
+    )
+    entries = read_episode_entries(out)
+    return LPBuildReport(
+        out=out,
+        episodes=len(entries),
+        frames=sum(entry["length"] for entry in entries),
+        unpaired=sum(entry["info"]["pair"] is None for entry in entries),
+        skipped_json=len(scan.skipped_json),
+        skipped_pickles=len(scan.pickles) - (scan.normalization is not None),
+        warnings=tuple(w for entry in entries for w in entry["info"]["warnings"]),
+        seconds=time.monotonic() - started,
+    )
+
+
+def lp_command(src: Path, out: Path, fps: int, workers: int, allow_pickle: bool) -> list[str]:
+    argv = ["lerobot-lang", "build", "languagepolicies", "--src", str(src), "--out", str(out)]
+    argv += ["--fps", str(fps), "--workers", str(workers)] + (["--allow-pickle"] if allow_pickle else [])
+    return argv
+
+
+def subtask_records(indices: Sequence[int], *, files: Sequence[SubtaskFile]) -> Iterator:
+    """The episode records of ``files[i]`` for ``i`` in ``indices`` (runs in shard workers)."""
+    for index in indices:
+        yield subtask_record(files[index])
+
+
+# ---------------------------------------------------------------- source tree
+
+
+def scan_source(src: Path) -> SourceScan:
+    """Find the sub-task files (with their pick/pour partners) and pickles under ``src``."""
+    root = Path(src).expanduser()
+    if not root.is_dir():
+        raise SourceError(f"--src {src}: not a directory")
+    root = root.resolve()
+    found: dict[str, tuple[Path, str, str]] = {}
+    skipped, pickles = [], []
+    for path in walk_inside(root):
+        relative = path.relative_to(root).as_posix()
+        if path.suffix.lower() in PICKLE_SUFFIXES:
+            pickles.append(relative)
+        elif path.suffix.lower() == ".json":
+            stem, _, number = path.stem.rpartition("_")
+            if stem and number in PHASES:
+                found[relative] = (path, stem, PHASES[number])
+            else:
+                skipped.append(relative)
+    if not found:
+        raise SourceError(f"--src {root}: no LanguagePolicies sub-task files (<scene>_1.json / <scene>_2.json)")
+    files = []
+    for relative, (path, scene_id, phase) in sorted(found.items()):
+        partner = relative[: -len("1.json")] + ("2.json" if phase == "pick" else "1.json")
+        files.append(SubtaskFile(path, relative, scene_id, phase, partner if partner in found else None))
+    normalization = next((root / p for p in pickles if Path(p).name == NORMALIZATION_FILE), None)
+    return SourceScan(tuple(files), tuple(skipped), tuple(pickles), normalization)
+
+
+def walk_inside(root: Path) -> Iterator[Path]:
+    """Every file under ``root``, sorted; a symlink resolving outside ``root`` raises, linked folders are not entered."""
+    for folder, dirs, names in os.walk(root):
+        dirs.sort()
+        for name in sorted(dirs) + sorted(names):
+            path = Path(folder) / name
+            if path.is_symlink() and not path.resolve().is_relative_to(root):
+                raise SourceError(f"{path}: symlink points outside --src {root} (to {path.resolve()})")
+        yield from (Path(folder) / name for name in sorted(names) if (Path(folder) / name).is_file())
+
+
+def read_normalization(path: Path) -> dict:
+    """LP's ``normalization_v2.pkl`` (``values[0]`` = min, ``values[1]`` = max): only with --allow-pickle."""
+    try:
+        with path.open("rb") as f:
+            values = np.asarray(pickle.load(f), dtype=np.float64)  # noqa: S301 (the user allowed it)
+    except Exception as error:  # a pickle can raise anything
+        raise SourceError(f"{path}: cannot read the normalisation pickle: {error}") from error
+    if values.ndim != 2 or values.shape[0] != 2 or not np.isfinite(values).all():
+        raise SourceError(f"{path}: expected [min row, max row] of finite numbers, got shape {list(values.shape)}")
+    return {"min": values[0].tolist(), "max": values[1].tolist()}
+
+
+# ---------------------------------------------------------------- one sub-task file
+
+
+def subtask_record(source: SubtaskFile):
+    """Read, check and convert one sub-task file (raises :class:`SourceError` naming file and field)."""
+    from dataset_builders.writer import EPISODE_FILES_DIR, RecordWithFiles
+    from lerobot_lang.envs.episode import Subtask  # lerobot_lang.envs imports lerobot: not at --help time
+
+    data = load_json(source.path)
+    voice = check_sentence(data, source)
+    raw = number_array(data, "state/raw", source, width=RAW_STATE_WIDTH, min_rows=1)
+    trajectory = number_array(data, "trajectory", source, width=7, min_rows=1)
+    image = check_image(data, source)
+    scene = scene_objects(data, source)
+    spec, target = task_spec(data, scene, source)
+    if field(data, "name", str, source) != source.scene_id:
+        raise SourceError(f"{source.path}: field 'name' is {data['name']!r}, the file name says {source.scene_id!r}")
+    state = raw[:, STATE_COLUMNS].astype(np.float32)
+    length = len(state)
+    folder = source.relative[: -len(".json")]
+    files = {
+        f"{folder}/image.png": png_bytes(image),
+        f"{folder}/trajectory.npy": npy_bytes(trajectory),
+        f"{folder}/state_raw.npy": npy_bytes(raw.astype(np.float32)),
+    }
+    return RecordWithFiles(
+        frames={
+            "observation.state": state,
+            "action": np.concatenate([state[1:], state[-1:]]),  # next state; the last frame holds
+            "observation.objects": np.repeat(detection_rows(scene)[None], length, axis=0),
+        },
+        task=voice,
+        spec=spec.to_dict(),
+        subtasks=[Subtask(0, length, voice)],
+        info={
+            "source": source.relative,
+            "scene_id": source.scene_id,
+            "phase": source.phase,
+            "pair": source.pair,
+            "lp_target": target,
+            "amount_degrees": data["amount"],
+            "objects": object_table(data, scene),
+            "image_shape": list(IMAGE_SHAPE),
+            "files": {Path(name).stem: (EPISODE_FILES_DIR / name).as_posix() for name in files},
+            "last_action": "the last frame's action is its own state",
+            "warnings": sentence_warnings(voice, scene, spec, source),
+        },
+        files=files,
+    )
+
+
+def load_json(path: Path) -> dict:
+    """Parse ``path`` as a JSON object; NaN/Infinity literals are refused."""
+    try:
+        text = path.read_bytes()
+    except OSError as error:
+        raise SourceError(f"{path}: cannot read: {error.strerror}") from error
+    try:
+        data = json.loads(text, parse_constant=_refuse_constant)
+    except UnicodeDecodeError as error:
+        raise SourceError(f"{path}: not UTF-8 text ({error.reason} at byte {error.start})") from error
+    except json.JSONDecodeError as error:
+        raise SourceError(f"{path}: invalid JSON (line {error.lineno}, column {error.colno}: {error.msg})") from error
+    except RecursionError as error:
+        raise SourceError(f"{path}: invalid JSON (nested too deeply)") from error
+    except _NonFinite as error:
+        raise SourceError(f"{path}: invalid JSON number {error} (NaN/Infinity are not allowed)") from error
+    if not isinstance(data, dict):
+        raise SourceError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+class _NonFinite(Exception):
+    pass
+
+
+def _refuse_constant(name: str):
+    raise _NonFinite(name)
+
+
+def field(data: dict, key: str, kinds, source: SubtaskFile):
+    """``data[key]`` if present and of ``kinds`` (bool is never a number)."""
+    if key not in data:
+        raise SourceError(f"{source.path}: missing field {key!r}")
+    value = data[key]
+    if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in _as_tuple(kinds)):
+        raise SourceError(f"{source.path}: field {key!r} is {type(value).__name__}, expected {_kind_names(kinds)}")
+    return value
+
+
+def number_array(data: dict, key: str, source: SubtaskFile, *, width: int, min_rows: int) -> np.ndarray:
+    """``data[key]`` as a finite float64 [rows, width] array."""
+    value = field(data, key, list, source)
+    array = _numeric_array(value, key, source)
+    if array.ndim != 2 or array.shape[1] != width or array.shape[0] < min_rows:
+        raise SourceError(f"{source.path}: field {key!r} has shape {list(array.shape)}, expected [T >= {min_rows}, {width}]")
+    if not np.isfinite(array).all():
+        row = int(np.argwhere(~np.isfinite(array))[0][0])
+        raise SourceError(f"{source.path}: field {key!r} has a non-finite value in row {row}")
+    return array
+
+
+def _numeric_array(value, key: str, source: SubtaskFile) -> np.ndarray:
+    try:
+        array = np.asarray(value)
+    except ValueError as error:  # ragged nesting
+        raise SourceError(f"{source.path}: field {key!r} is not a rectangular array ({error})") from error
+    if array.dtype.kind not in "iuf" or array.dtype == np.bool_:
+        raise SourceError(f"{source.path}: field {key!r} must hold only numbers (found {array.dtype.kind!r} values)")
+    return array.astype(np.float64, copy=False)
+
+
+def check_sentence(data: dict, source: SubtaskFile) -> str:
+    voice = field(data, "voice", str, source)
+    if not voice.strip():
+        raise SourceError(f"{source.path}: field 'voice' is an empty sentence")
+    if not voice.isascii():
+        bad = next(c for c in voice if not c.isascii())
+        raise SourceError(f"{source.path}: field 'voice' has a non-ASCII character {bad!r} (LP sentences are ASCII)")
+    return voice
+
+
+def check_image(data: dict, source: SubtaskFile) -> np.ndarray:
+    """LP's BGR image as an RGB uint8 array of ``IMAGE_SHAPE``."""
+    array = _numeric_array(field(data, "image", list, source), "image", source)
+    if array.shape != IMAGE_SHAPE:
+        raise SourceError(f"{source.path}: field 'image' has shape {list(array.shape)}, expected {list(IMAGE_SHAPE)}")
+    if not np.isfinite(array).all() or array.min() < 0 or array.max() > 255 or (array != np.round(array)).any():
+        raise SourceError(f"{source.path}: field 'image' must hold integers 0..255")
+    return np.ascontiguousarray(array.astype(np.uint8)[..., ::-1])
+
+
+def scene_objects(data: dict, source: SubtaskFile) -> list[ObjectSpec]:
+    """The scene from ``ints`` = [n_bowls, n_cups, bowl ids..., cup ids...] (bowl id = class id, cup id + 20)."""
+    ints = field(data, "ints", list, source)
+    if len(ints) < 2 or not all(_is_int(n) for n in ints):
+        raise SourceError(f"{source.path}: field 'ints' must be integers [n_bowls, n_cups, ids...], got {ints!r}"[:300])
+    n_bowls, n_cups = ints[:2]
+    if n_bowls < 0 or n_cups < 0 or n_bowls + n_cups > MAX_OBJECTS or len(ints) != 2 + n_bowls + n_cups:
+        raise SourceError(
+            f"{source.path}: field 'ints' {ints!r} must be [n_bowls, n_cups] + that many ids, <= {MAX_OBJECTS} objects"
+        )
+    class_ids = ints[2 : 2 + n_bowls] + [cup + CUP_CLASS_OFFSET for cup in ints[2 + n_bowls :]]
+    scene = []
+    for class_id, kind in zip(class_ids, ["bowl"] * n_bowls + ["cup"] * n_cups, strict=True):
+        try:
+            obj = object_from_class_id(class_id)
+        except ValueError:
+            obj = None
+        if obj is None or obj.kind != kind:
+            lp_id = class_id - (CUP_CLASS_OFFSET if kind == "cup" else 0)
+            raise SourceError(f"{source.path}: field 'ints' has an unknown {kind} id {lp_id}")
+        scene.append(obj)
+    floats = _numeric_array(field(data, "floats", list, source), "floats", source)
+    if floats.shape != (3 * len(scene),) or not np.isfinite(floats).all():
+        raise SourceError(f"{source.path}: field 'floats' must be {3 * len(scene)} finite numbers ([x, y, yaw] per "
+                          f"object in 'ints'), got shape {list(floats.shape)}")  # fmt: skip
+    return scene
+
+
+def task_spec(data: dict, scene: list[ObjectSpec], source: SubtaskFile) -> tuple[TaskSpec, dict]:
+    """The spec from ``target/id``, ``target/type``, ``amount`` and ``phase`` (checked against the file name)."""
+    phase = field(data, "phase", int, source)
+    if phase != list(PHASES.values()).index(source.phase):
+        raise SourceError(f"{source.path}: field 'phase' is {phase!r}, the file name says {source.phase} ({source.phase == 'pour':d})")
+    target_type = field(data, "target/type", str, source)
+    if target_type != PHASE_TARGET_TYPE[source.phase]:
+        raise SourceError(f"{source.path}: field 'target/type' is {target_type!r}; a {source.phase} targets a "
+                          f"{PHASE_TARGET_TYPE[source.phase]}")  # fmt: skip
+    target_id = field(data, "target/id", int, source)
+    class_id = target_id + (CUP_CLASS_OFFSET if target_type == "cup" else 0)
+    matches = [i for i, obj in enumerate(scene) if obj.class_id == class_id]
+    if len(matches) != 1:
+        raise SourceError(f"{source.path}: field 'target/id' {target_id} names {len(matches)} {target_type}s in 'ints'")
+    amount = field(data, "amount", (int, float), source)
+    if not math.isfinite(amount) or amount <= 0:
+        raise SourceError(f"{source.path}: field 'amount' must be a positive pour angle in degrees, got {amount!r}")
+    spec = TaskSpec(
+        action=source.phase,
+        target_index=matches[0],
+        amount=("little" if amount < LITTLE_BELOW_DEGREES else "all") if source.phase == "pour" else None,
+        target=scene[matches[0]].to_dict(),
+    )
+    return spec, {"id": target_id, "type": target_type}
+
+
+def object_table(data: dict, scene: list[ObjectSpec]) -> list[dict]:
+    """One row per scene object: LP id, class id, attributes and [x, y, yaw] from ``floats`` (checked)."""
+    poses = np.asarray(data["floats"], dtype=np.float64).reshape(len(scene), 3)
+    return [
+        {
+            "lp_id": obj.class_id - (CUP_CLASS_OFFSET if obj.kind == "cup" else 0),
+            "class_id": obj.class_id,
+            **obj.to_dict(),
+            "x": float(x),
+            "y": float(y),
+            "yaw": float(yaw),
+        }
+        for obj, (x, y, yaw) in zip(scene, poses, strict=True)
+    ]
+
+
+def detection_rows(scene: list[ObjectSpec]) -> np.ndarray:
+    """LP's [6, 5] detection rows: the class ids of the scene, boxes unknown (0)."""
+    rows = np.zeros((MAX_OBJECTS, 5), dtype=np.float32)
+    rows[: len(scene), 0] = [obj.class_id for obj in scene]
+    return rows
+
+
+def sentence_warnings(voice: str, scene: list[ObjectSpec], spec: TaskSpec, source: SubtaskFile) -> list[str]:
+    """Empty if our parser reads ``voice`` as the file's action, target and amount; else one warning."""
+    from lerobot_lang.language.parser import parse_command
+
+    try:
+        parsed = parse_command(voice, scene)
+    except ValueError as error:
+        return [f"{source.relative}: field 'voice' {voice!r}: our parser cannot read it ({error})"]
+    got = (parsed.action, parsed.target_index, parsed.amount)
+    expected = (spec.action, spec.target_index, spec.amount)
+    if got == expected:
+        return []
+    return [f"{source.relative}: field 'voice' {voice!r} parses as (action, target index, amount) {got}, "
+            f"the file records {expected}"]  # fmt: skip
+
+
+def png_bytes(image_rgb: np.ndarray) -> bytes:
+    import cv2
+
+    ok, encoded = cv2.imencode(".png", image_rgb[..., ::-1])
+    if not ok:
+        raise RuntimeError("opencv could not encode a PNG")
+    return encoded.tobytes()
+
+
+def npy_bytes(array: np.ndarray) -> bytes:
+    buffer = io.BytesIO()
+    np.save(buffer, array, allow_pickle=False)
+    return buffer.getvalue()
+
+
+def _is_int(value) -> bool:
+    return isinstance(value, int | np.integer) and not isinstance(value, bool)
+
+
+def _as_tuple(kinds) -> tuple:
+    return kinds if isinstance(kinds, tuple) else (kinds,)
+
+
+def _kind_names(kinds) -> str:
+    names = {int: "an integer", float: "a number", str: "a string", list: "a list", dict: "an object"}
+    return " or ".join(names.get(k, k.__name__) for k in _as_tuple(kinds))
+
+
+# ---------------------------------------------------------------- CLI
+
+
+LP_EXAMPLES = """\
+examples:
+  lerobot-lang build languagepolicies --src /work/shared/fixtures/languagepolicies_sample --out data/lp_sample
+  lerobot-lang build languagepolicies --src ~/lp_raw_json --out data/lp_full --workers 2 --overwrite
+  lerobot-lang build languagepolicies --src ~/lp_gdrive --out data/lp --allow-pickle   # reads normalization_v2.pkl
+
+Each <scene>_1.json (pick) / <scene>_2.json (pour) becomes one episode: state/action from state/raw
+columns [0..5, 30] (action = next state; the last frame holds), task = voice, the one image as a PNG
+under meta/lerobot_lang/episode_files/ (not a per-frame video), the plan and object table in the
+sidecar. Sentences our parser reads differently from the recorded target are counted as warnings.
+"""
+
+
+def add_parser(sources) -> None:
+    parser = sources.add_parser(
+        "languagepolicies",
+        help="LanguagePolicies raw demonstration JSON (one episode per sub-task file)",
+        description="Convert LanguagePolicies' raw sub-task JSON files (Stepputtis et al. 2020) into one LeRobot "
+        "dataset with lerobot's language columns.",
+        epilog=LP_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--src", required=True, type=Path, metavar="DIR", help="folder (tree) of <scene>_<1|2>.json files")
+    parser.add_argument("--out", required=True, type=Path, metavar="OUT", help="dataset directory to create")
+    parser.add_argument("--fps", type=int, default=DEFAULT_FPS, metavar="HZ",
+                        help=f"frames per second of state/raw (default {DEFAULT_FPS}, LP's control rate)")
+    parser.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes (default 1)")
+    parser.add_argument("--allow-pickle", action="store_true",
+                        help=f"allow reading {NORMALIZATION_FILE} (unpickling can run code: trusted data only)")
+    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out once done")
+    parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
+    parser.set_defaults(run=run_build)
+
+
+def run_build(args) -> int:
+    from lerobot_lang.cli import UsageError
+
+    try:
+        report = build_languagepolicies(
+            args.src, args.out, fps=args.fps, workers=args.workers, overwrite=args.overwrite,
+            allow_pickle=args.allow_pickle, repo_id=args.repo_id,
+        )  # fmt: skip
+    except (SourceError, FileExistsError) as error:
+        raise UsageError(error) from error
+    for warning in report.warnings[:MAX_WARNINGS_SHOWN]:
+        print(f"warning: {warning}")
+    if len(report.warnings) > MAX_WARNINGS_SHOWN:
+        print(f"... and {len(report.warnings) - MAX_WARNINGS_SHOWN} more warnings (info.warnings in episodes.jsonl)")
+    print(report.summary())
+    return 0
