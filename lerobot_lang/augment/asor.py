@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import contextlib
 import json
+import logging
 import shlex
 import shutil
 from collections.abc import Iterator, Sequence
@@ -379,7 +380,7 @@ def _copy_with_features(dataset, camera: str, frame_hw, workspace: Path, repo_id
     features = {stream_feature(camera, s): (np.load(workspace / f"{s}.npy", mmap_mode="r"), dict(image)) for s in STREAMS}
     features[TARGET_FEATURE] = (np.load(workspace / "target.npy"), {"dtype": "int64", "shape": (2,),
                                                                     "names": ["object", "color"]})
-    with _quiet_datasets():
+    with _quiet_copy():
         add_features(dataset, features, output_dir=workspace / "dataset", repo_id=repo_id)
     _keep_info_keys(dataset.root, workspace / "dataset", ("tools",))
 
@@ -428,14 +429,20 @@ def _write_sidecar(root: Path, copy: Path, camera: str, library: SpriteLibrary, 
 
 
 @contextlib.contextmanager
-def _quiet_datasets() -> Iterator[None]:
-    """Hide the ``datasets`` library's per-file Map bars while lerobot's tools copy the data."""
+def _quiet_copy() -> Iterator[None]:
+    """While lerobot's tools copy the data: hide ``datasets``' per-file Map bars, and the torchcodec
+    traceback that ``add_features`` triggers by reopening the copy with the default video backend
+    (it falls back to pyav, which is what this module decodes with anyway)."""
     from datasets.utils import logging as datasets_logging
 
     enabled = datasets_logging.is_progress_bar_enabled()
+    backend_logger = logging.getLogger("lerobot.utils.import_utils")
+    level = backend_logger.level
     datasets_logging.disable_progress_bar()
+    backend_logger.setLevel(logging.ERROR)
     try:
         yield
     finally:
+        backend_logger.setLevel(level)
         if enabled:
             datasets_logging.enable_progress_bar()

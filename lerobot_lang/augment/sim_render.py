@@ -31,7 +31,7 @@ from lerobot_lang.envs.sim import TabletopSim
 from lerobot_lang.language.catalog import CLUTTER_COLORS, CLUTTER_KINDS, ObjectSpec, all_bowls, all_cups
 
 SIM_SOURCE = "sim"
-SUPERSAMPLE_SIDE = 128  # sprites of smaller frames are rendered at least this large, then downscaled
+SUPERSAMPLE_SIDE = 64  # sprites of smaller frames are rendered at least this large, then downscaled
 
 
 def sim_camera(camera_key: str) -> str:
