@@ -1,0 +1,247 @@
+"""IL + A2C fine-tuning of an ``rvlnbert`` checkpoint in ``lang_tabletop`` with VLN-BERT's shaped reward.
+
+Recurrent VLN-BERT's recipe (seed 004 §3.4, B.4-B.5; seed-systems-facts §5.1, §5.3), scaled down:
+
+* rollouts: the policy's state token is carried through the episode; actions are sampled from
+  N(mean action, diag(exp(log_std))) in the normalised joint space (VLN samples its discrete
+  choice; a continuous arm needs a Gaussian); the reward is ``ShapedRewardWrapper``'s;
+* critic (eq. 5): ``e_t = ReLU(s_t W1) W2`` on the state token, VLN's 768 -> 512 -> 1 scaled to
+  d_model -> round(d_model * 512 / 768) -> 1, with VLN's dropout;
+* loss per episode: ``-log pi (R - V) + 1/2 (R - V)^2 - 0.01 H``, normalised by its steps, returns
+  discounted with gamma = 0.9. Every rollout ends at success or the time limit, where the wrapper
+  pays the final reward, so no return is bootstrapped;
+* IL: ``il_weight`` (VLN's mlWeight 0.2) times the policy's own training loss on a batch of
+  dataset windows, every update.
+
+Writes ``<out>/pretrained_model`` (the fine-tuned policy with its processors), ``<out>/a2c_head.pt``
+(critic and log_std), ``<out>/log.jsonl`` (one line per update) and ``<out>/summary.json`` (greedy
+success rate and shaped return on ``--eval-episodes`` fixed seeds, before and after). Everything is
+written to ``<out>.tmp`` first and renamed at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import shutil
+import sys
+from pathlib import Path
+
+from lerobot_lang.cli import USAGE_ERROR, OneLineErrorParser, UsageError, parse_camera_size
+
+EXAMPLES = """examples:
+  # fine-tune a lerobot-train checkpoint for 50 updates of 2 episodes each
+  python -m lerobot_lang.rl.a2c --policy outputs/train/rvlnbert_tabletop_pick/checkpoints/last/pretrained_model \\
+      --dataset data/tabletop_pick --out outputs/a2c/rvlnbert_pick --updates 50
+  # a quick check: 2 updates, 1 short episode each, 2 evaluation episodes before and after
+  python -m lerobot_lang.rl.a2c --policy <ckpt> --dataset <data> --out /tmp/a2c --updates 2 \\
+      --episodes-per-update 1 --max-steps 20 --eval-episodes 2
+"""
+EVAL_SEED_OFFSET = 100_000  # evaluation scenes never coincide with training rollouts
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = OneLineErrorParser(
+        prog="python -m lerobot_lang.rl.a2c", description=__doc__.split("\n\n")[0],
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--policy", type=Path, required=True, help="rvlnbert checkpoint folder (pretrained_model)")
+    parser.add_argument("--dataset", type=Path, required=True, help="LeRobot dataset root for the IL loss (built by lerobot-lang build)")
+    parser.add_argument("--out", type=Path, required=True, help="output folder (must not exist unless --overwrite)")
+    parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
+    parser.add_argument("--task", default="pick", choices=("pick", "pour", "pick_pour", "push"), help="env task (default pick)")
+    parser.add_argument("--updates", type=int, default=20, help="optimizer updates (default 20)")
+    parser.add_argument("--episodes-per-update", type=int, default=2, help="rollouts per update (default 2)")
+    parser.add_argument("--max-steps", type=int, default=80, help="time limit of a rollout in steps (default 80)")
+    parser.add_argument("--eval-episodes", type=int, default=4, help="greedy episodes before and after (default 4; 0 skips)")
+    parser.add_argument("--camera-size", type=parse_camera_size, default=(64, 64), help="HxW of the env camera (default 64x64)")
+    parser.add_argument("--lr", type=float, default=1e-4, help="AdamW learning rate (default 1e-4)")
+    parser.add_argument("--gamma", type=float, default=0.9, help="discount (VLN-BERT 0.9)")
+    parser.add_argument("--entropy-coef", type=float, default=0.01, help="entropy bonus (VLN-BERT 0.01)")
+    parser.add_argument("--il-weight", type=float, default=0.2, help="weight of the IL loss (VLN-BERT mlWeight 0.2)")
+    parser.add_argument("--il-batch-size", type=int, default=4, help="dataset windows per IL loss (default 4)")
+    parser.add_argument("--init-log-std", type=float, default=-2.0, help="initial log std of the Gaussian actions (normalised units)")
+    parser.add_argument("--seed", type=int, default=0, help="seed of torch and of the rollout scenes")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except UsageError as error:
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+        return USAGE_ERROR
+
+
+def check_inputs(args: argparse.Namespace) -> None:
+    config = args.policy / "config.json"
+    if not config.is_file():
+        raise UsageError(f"{config} not found: --policy must be a checkpoint folder (.../pretrained_model)")
+    kind = json.loads(config.read_text()).get("type")
+    if kind != "rvlnbert":
+        raise UsageError(f"{config}: field 'type' is {kind!r}, expected 'rvlnbert'")
+    if not (args.dataset / "meta" / "info.json").is_file():
+        raise UsageError(f"{args.dataset / 'meta' / 'info.json'} not found: --dataset must be a LeRobot dataset root")
+    if args.out.exists() and not args.overwrite:
+        raise UsageError(f"{args.out} exists (pass --overwrite to replace it)")
+    for name in ("updates", "episodes_per_update", "max_steps", "il_batch_size"):
+        if getattr(args, name) < 1:
+            raise UsageError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+
+
+def run(args: argparse.Namespace) -> int:
+    check_inputs(args)
+    import torch
+    from tqdm import tqdm
+
+    torch.manual_seed(args.seed)
+    trainer = A2CTrainer(args)
+    summary = {"before": trainer.evaluate(args.eval_episodes)}
+    tmp = args.out.with_name(args.out.name + ".tmp")
+    shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
+    with (tmp / "log.jsonl").open("w") as log:
+        for update in tqdm(range(args.updates), desc="A2C updates"):
+            row = trainer.update([args.seed + update * args.episodes_per_update + k for k in range(args.episodes_per_update)])
+            log.write(json.dumps({"update": update, **row}) + "\n")
+    summary["after"] = trainer.evaluate(args.eval_episodes)
+    trainer.save(tmp)
+    (tmp / "summary.json").write_text(json.dumps(summary, indent=2) + "\n")
+    if args.out.exists():
+        shutil.rmtree(args.out)
+    tmp.rename(args.out)
+    print(json.dumps(summary))
+    return 0
+
+
+class A2CTrainer:
+    """The policy, its processors, the critic, the shaped-reward env and the IL data stream."""
+
+    def __init__(self, args: argparse.Namespace):
+        import torch
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+        from lerobot.datasets.factory import resolve_delta_timestamps
+        from lerobot.policies import make_pre_post_processors
+        from lerobot.utils.collate import lerobot_collate_fn
+        from torch import nn
+
+        from lerobot_lang.envs import LangTabletopEnv
+        from lerobot_lang.envs.reward_shaping import ShapedRewardWrapper, expert_tcp_path
+        from lerobot_lang.policies.rvlnbert import RVLNBertPolicy
+
+        self.args = args
+        meta = LeRobotDatasetMetadata("local/a2c", root=args.dataset)
+        self.policy = RVLNBertPolicy.from_pretrained(args.policy, dataset_meta=meta)
+        cpu = {"device_processor": {"device": "cpu"}}
+        self.pre, self.post = make_pre_post_processors(self.policy.config, pretrained_path=str(args.policy),
+                                                       preprocessor_overrides=cpu, postprocessor_overrides=cpu)
+        d = self.policy.config.d_model
+        self.critic = nn.Sequential(nn.Linear(d, round(d * 512 / 768)), nn.ReLU(), nn.Dropout(0.5),
+                                    nn.Linear(round(d * 512 / 768), 1))
+        self.log_std = nn.Parameter(torch.full((self.policy.config.action_dim,), args.init_log_std))
+        params = [*self.policy.parameters(), *self.critic.parameters(), self.log_std]
+        self.optimizer = torch.optim.AdamW(params, lr=args.lr)
+        dataset = LeRobotDataset("local/a2c", root=args.dataset, video_backend="pyav",
+                                 delta_timestamps=resolve_delta_timestamps(self.policy.config, meta))
+        self.il_batches = _forever(torch.utils.data.DataLoader(dataset, batch_size=args.il_batch_size, shuffle=True,
+                                                                         collate_fn=lerobot_collate_fn))
+        reference = functools.lru_cache(maxsize=None)(lambda seed: expert_tcp_path(args.task, seed))
+        self.env = ShapedRewardWrapper(LangTabletopEnv(args.task, camera_size=args.camera_size), reference=reference,
+                                       max_steps=args.max_steps)
+
+    def _observation(self, obs: dict) -> dict:
+        from lerobot.envs.utils import preprocess_observation
+
+        batch = preprocess_observation(obs)
+        batch["task"] = self.env.unwrapped.task_description
+        return self.pre(batch)
+
+    def rollout(self, seed: int, greedy: bool) -> dict:
+        """One episode; sampled actions keep their log-probs, entropies and values for the loss."""
+        import torch
+
+        self.policy.reset()
+        obs, _ = self.env.reset(seed=seed)
+        log_probs, entropies, values, rewards, info = [], [], [], [], {}
+        done = False
+        while not done:
+            out = self.policy.step(self._observation(obs))
+            action = out.action
+            if not greedy:
+                dist = torch.distributions.Normal(out.action, self.log_std.exp())
+                action = dist.sample()
+                log_probs.append(dist.log_prob(action).sum(-1))
+                entropies.append(dist.entropy().sum(-1))
+                values.append(self.critic(out.state)[:, 0])
+            joints = self.post(action.detach())[0].numpy()
+            obs, reward, terminated, truncated, info = self.env.step(joints)
+            rewards.append(reward)
+            done = terminated or truncated
+        return {"log_probs": log_probs, "entropies": entropies, "values": values, "rewards": rewards,
+                "success": bool(info.get("is_success", False)), "ndtw": float(info["ndtw"])}
+
+    def episode_loss(self, episode: dict):
+        """A2C's loss for one episode, normalised by its steps (facts §5.3)."""
+        import torch
+
+        returns, running = [], 0.0
+        for reward in reversed(episode["rewards"]):
+            running = reward + self.args.gamma * running
+            returns.append(running)
+        returns = torch.tensor(returns[::-1])
+        values = torch.cat(episode["values"])
+        advantage = returns - values
+        policy_term = -(torch.cat(episode["log_probs"]) * advantage.detach())
+        loss = policy_term + 0.5 * advantage**2 - self.args.entropy_coef * torch.cat(episode["entropies"])
+        return loss.sum() / len(episode["rewards"])
+
+    def update(self, seeds: list[int]) -> dict:
+        """Rollouts on ``seeds``, one IL batch, one optimizer step; returns the logged numbers."""
+        import torch
+
+        self.policy.train()
+        self.critic.train()
+        episodes = [self.rollout(seed, greedy=False) for seed in seeds]
+        rl_loss = sum(self.episode_loss(e) for e in episodes) / len(episodes)
+        il_loss, _ = self.policy.forward(self.pre(next(self.il_batches)))
+        loss = rl_loss + self.args.il_weight * il_loss
+        self.optimizer.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_([p for group in self.optimizer.param_groups for p in group["params"]], 10.0)
+        self.optimizer.step()
+        return {"rl_loss": rl_loss.item(), "il_loss": il_loss.item(),
+                "return": sum(sum(e["rewards"]) for e in episodes) / len(episodes),
+                "success": sum(e["success"] for e in episodes) / len(episodes)}
+
+    def evaluate(self, n_episodes: int) -> dict:
+        """Greedy (mean-action) episodes on fixed seeds: success rate, mean shaped return, final nDTW."""
+        import torch
+
+        if n_episodes == 0:
+            return {}
+        self.policy.eval()
+        with torch.no_grad():
+            episodes = [self.rollout(EVAL_SEED_OFFSET + k, greedy=True) for k in range(n_episodes)]
+        return {"episodes": n_episodes, "success_rate": sum(e["success"] for e in episodes) / n_episodes,
+                "mean_return": sum(sum(e["rewards"]) for e in episodes) / n_episodes,
+                "mean_final_ndtw": sum(e["ndtw"] for e in episodes) / n_episodes}
+
+    def save(self, folder: Path) -> None:
+        import torch
+
+        model = folder / "pretrained_model"
+        self.policy.save_pretrained(model)
+        self.pre.save_pretrained(model)
+        self.post.save_pretrained(model)
+        torch.save({"critic": self.critic.state_dict(), "log_std": self.log_std.detach()}, folder / "a2c_head.pt")
+
+
+def _forever(loader):
+    while True:
+        yield from loader
+
+
+if __name__ == "__main__":
+    sys.exit(main())
