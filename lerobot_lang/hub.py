@@ -1,0 +1,300 @@
+"""``lerobot-lang push``: check a dataset, then publish it with lerobot's ``LeRobotDataset.push_to_hub``.
+
+The dataset card (the hub's README.md) is lerobot's own (``create_lerobot_dataset_card``: its YAML
+header, its info.json section), with a description of where the data comes from: the builder and
+its protocols, the build command, language statistics (sentence templates, vocabulary size,
+paraphrases per episode) and the check's verdict. ``push_to_hub`` takes the description as a
+card argument and uploads the card from memory: nothing is written into the dataset folder.
+
+``--dry-run`` lists the files ``push_to_hub`` would upload (the folder filtered with its ignore
+patterns, by huggingface_hub's own ``filter_repo_objects``) and prints the card; it uploads nothing.
+The token is huggingface_hub's (``HF_TOKEN``, or the file ``hf auth login`` writes) and is never
+printed. An unreachable hub is a one-line error (exit 1).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+from lerobot_lang.check import CheckInputError, CheckReport, check_dataset
+
+# LeRobotDataset.push_to_hub (lerobot 0.6.1) passes ignore_patterns=["images/"] (plus "videos/"
+# with push_videos=False, which we do not use) to HfApi.upload_folder, which adds its defaults.
+PUSH_IGNORE_PATTERNS = ["images/"]
+CARD_TAGS = ["lerobot-lang", "language-conditioned"]
+SOURCES = {
+    "sim": "scripted-expert demonstrations in the MuJoCo tabletop (`lang_tabletop`, lerobot-lang)",
+    "languagepolicies": "demonstrations of LanguagePolicies (Stepputtis et al., NeurIPS 2020), converted by lerobot-lang",
+}
+
+
+@dataclass
+class LanguageStats:
+    """Statistics of a dataset's sentences (the task, its task_aug paraphrases, subtasks, interjections)."""
+
+    episodes: int
+    tasks: int  # distinct canonical task sentences
+    sentences: int  # distinct sentences of any kind
+    templates: int  # distinct templates of the commands (task_aug rows), content words replaced by their category
+    vocabulary: int  # distinct words
+    paraphrases_min: int
+    paraphrases_mean: float
+    paraphrases_max: int
+    interjections: int
+
+    def markdown(self) -> str:
+        return "\n".join([
+            f"- episodes: {self.episodes}; distinct task sentences: {self.tasks}; distinct sentences: {self.sentences}",
+            f"- command templates (task and paraphrases, content words replaced by their category): {self.templates}",
+            f"- vocabulary size: {self.vocabulary} words",
+            f"- paraphrases per episode (`task_aug` rows besides the task): min {self.paraphrases_min}, "
+            f"mean {self.paraphrases_mean:.1f}, max {self.paraphrases_max}",
+            f"- interjections (counter-orders mid-episode): {self.interjections}",
+        ])
+
+
+# ---------------------------------------------------------------- public API
+
+
+def language_stats(root: Path) -> LanguageStats:
+    """Count the sentences of the dataset at ``root`` from its language rows (first frame of each episode)."""
+    from lerobot_lang.language.parser import tokenize
+
+    episodes = _episode_language_rows(Path(root))
+    tasks, commands, sentences, paraphrases, interjections = set(), set(), set(), [], 0
+    for persistent, events in episodes.values():
+        task_aug = [r["content"] for r in persistent if r.get("style") == "task_aug" and r.get("content")]
+        # lerobot-annotate's convention, which our writer follows: the first task_aug row is the task itself
+        tasks.update(task_aug[:1])
+        commands.update(task_aug)
+        paraphrases.append(max(len(task_aug) - 1, 0))
+        texts = [r["content"] for r in (*persistent, *events) if r.get("content") and r.get("style") != "plan"]
+        sentences.update(texts)
+        interjections += sum(r.get("style") == "interjection" for r in events)
+    words = Counter(word for sentence in sentences for word in tokenize(sentence))
+    counts = paraphrases or [0]
+    return LanguageStats(
+        episodes=len(episodes),
+        tasks=len(tasks),
+        sentences=len(sentences),
+        templates=len({_template(s) for s in commands}),
+        vocabulary=len(words),
+        paraphrases_min=min(counts),
+        paraphrases_mean=sum(counts) / len(counts),
+        paraphrases_max=max(counts),
+        interjections=interjections,
+    )
+
+
+def upload_files(root: Path) -> list[str]:
+    """The paths (relative to ``root``) that ``push_to_hub`` would upload, in upload_folder's order."""
+    from huggingface_hub.utils import filter_repo_objects
+    from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS
+
+    root = Path(root).resolve()
+    files = [p.relative_to(root).as_posix() for p in sorted(root.glob("**/*")) if p.is_file()]
+    return list(filter_repo_objects(files, ignore_patterns=PUSH_IGNORE_PATTERNS + DEFAULT_IGNORE_PATTERNS))
+
+
+def card_kwargs(root: Path, repo_id: str, report: CheckReport) -> dict:
+    """The arguments ``push_to_hub`` passes on to ``create_lerobot_dataset_card``."""
+    return {"tags": CARD_TAGS + _build_tags(root), "license": "apache-2.0",
+            "dataset_description": describe_dataset(root, repo_id, report)}
+
+
+def dataset_card(root: Path, repo_id: str, report: CheckReport) -> str:
+    """The README.md that ``push_to_hub`` would write on the hub for this dataset."""
+    from lerobot.datasets.io_utils import load_info
+    from lerobot.datasets.utils import create_lerobot_dataset_card
+
+    kwargs = card_kwargs(root, repo_id, report)
+    card = create_lerobot_dataset_card(dataset_info=load_info(Path(root)), repo_id=repo_id, **kwargs)
+    return str(card)
+
+
+def describe_dataset(root: Path, repo_id: str, report: CheckReport) -> str:
+    """The card's description: sources, protocols, build command, language statistics, check verdict."""
+    from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
+
+    build = _build_info(Path(root))
+    source = SOURCES.get(build.get("builder"), build.get("builder") or "unknown (no meta/lerobot_lang/build.json)")
+    protocols = ", ".join(build.get("protocols") or []) or "none"
+    versions = ", ".join(f"{k} {v}" for k, v in sorted((build.get("versions") or {}).items())) or "unknown"
+    command = build.get("command", "unknown")
+    return f"""A language-conditioned manipulation dataset built by lerobot-lang (a LeRobot plugin): every
+frame carries lerobot's language
+columns (`language_persistent`: the task and its paraphrases as `task_aug` rows, subtasks and plans;
+`language_events`: interjections with their `say` speech atoms).
+
+- **Source:** {source}
+- **Task:** {build.get("task", "see meta/tasks.parquet")}; robot `{build.get("robot_type", "unknown")}`, {build.get("fps", "?")} fps
+- **Protocols:** {protocols}
+- **Build command:** `{command}`
+- **Versions:** {versions}
+- **Checked:** `lerobot-lang check` passed ({report.episodes} episodes, {report.frames} frames; checks: {", ".join(report.checks_run)})
+
+### Language
+
+{language_stats(root).markdown()}
+
+### Use
+
+```python
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+dataset = LeRobotDataset("{repo_id}", revision="{CODEBASE_VERSION}", video_backend="pyav")
+```
+"""
+
+
+def push_dataset(root: Path, repo_id: str, report: CheckReport, *, private: bool, revision: str | None) -> None:
+    """Upload with lerobot's own ``LeRobotDataset.push_to_hub`` (and its card, tags and version tag)."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    # revision: push_to_hub branches --revision off dataset.revision, lerobot's default of which is the
+    # "v3.0" tag that a new repo does not have yet; "main" always exists after create_repo.
+    dataset = LeRobotDataset(repo_id, root=root, revision="main", video_backend="pyav")
+    dataset.push_to_hub(branch=revision, private=private or None, **card_kwargs(root, repo_id, report))
+
+
+def _episode_language_rows(root: Path) -> dict[int, tuple[list[dict], list[dict]]]:
+    """Episode -> (persistent rows of its first frame, all its event rows), from the data parquet."""
+    import numpy as np
+    import pyarrow.compute as pc
+    import pyarrow.parquet as pq
+
+    out: dict[int, tuple[list[dict], list[dict]]] = {}
+    for path in sorted((root / "data").glob("*/*.parquet")):
+        columns = [c for c in ("episode_index", "language_persistent", "language_events")
+                   if c in pq.read_schema(path).names]
+        table = pq.read_table(path, columns=columns)
+        episodes = table.column("episode_index").to_numpy()
+        values, first = np.unique(episodes, return_index=True)
+        persistent = table.column("language_persistent").take(first).to_pylist() if "language_persistent" in columns \
+            else [[] for _ in first]
+        events = {int(e): [] for e in values}
+        if "language_events" in columns:
+            column = table.column("language_events")
+            rows = np.flatnonzero(pc.fill_null(pc.list_value_length(column), 0).to_numpy() > 0)
+            for row, frame_events in zip(rows, column.take(rows).to_pylist(), strict=True):
+                events[int(episodes[row])] += frame_events
+        for episode, rows in zip(values, persistent, strict=True):
+            out[int(episode)] = (rows or [], events[int(episode)])
+    return out
+
+
+def _template(sentence: str) -> str:
+    """``sentence`` with its content words (verbs, colours, sizes, shapes, nouns, amounts) as ``{category}``."""
+    from lerobot_lang.language.parser import _segment  # the parser's own segmentation into known phrases
+
+    items, unknown = _segment(sentence)
+    return " ".join(base if category == "filler" else f"{{{category}}}" for category, base in items) + (
+        " {unknown}" * bool(unknown))
+
+
+def _build_info(root: Path) -> dict:
+    path = root / "meta" / "lerobot_lang" / "build.json"
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {}
+
+
+def _build_tags(root: Path) -> list[str]:
+    build = _build_info(Path(root))
+    return [str(build[k]) for k in ("builder", "task") if build.get(k)]
+
+
+# ---------------------------------------------------------------- CLI
+
+
+PUSH_EXAMPLES = """\
+examples:
+  lerobot-lang push --root data/tabletop_pick --repo-id me/tabletop_pick --dry-run
+  lerobot-lang push --root data/tabletop_pick --repo-id me/tabletop_pick --private
+  lerobot-lang push --root data/tabletop_pick --repo-id me/tabletop_pick --revision v1-clutter
+
+It runs `lerobot-lang check` first and refuses to push a dataset that fails it. The token comes
+from huggingface_hub (HF_TOKEN or `hf auth login`) and is never printed. Download it again with
+LeRobotDataset("me/tabletop_pick", revision=...), or offline with root=DIR.
+Exit code 0: pushed (or listed), 1: the check failed or the hub could not be reached, 2: bad input.
+"""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    parser = subparsers.add_parser(
+        "push",
+        help="check a dataset and upload it to the Hugging Face hub (lerobot's push_to_hub)",
+        description="Check a LeRobot dataset, then upload it with LeRobotDataset.push_to_hub and a dataset card\n"
+        "(sources, protocols, language statistics, build command).",
+        epilog=PUSH_EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--root", required=True, type=Path, metavar="DS", help="the dataset directory")
+    parser.add_argument("--repo-id", required=True, metavar="ID", help="hub dataset repo, OWNER/NAME")
+    parser.add_argument("--private", action="store_true", help="create the repo private")
+    parser.add_argument("--revision", metavar="BRANCH", help="push to this branch (created if needed; default main)")
+    parser.add_argument("--dry-run", action="store_true", help="list the files to upload and print the card; upload nothing")
+    parser.set_defaults(run=run_push)
+
+
+def run_push(args: argparse.Namespace) -> int:
+    from huggingface_hub import get_token
+    from huggingface_hub.errors import HFValidationError
+    from huggingface_hub.utils import validate_repo_id
+
+    from lerobot_lang.cli import UsageError
+
+    try:
+        validate_repo_id(args.repo_id)
+    except HFValidationError as error:
+        raise UsageError(f"--repo-id {args.repo_id!r}: {str(error).splitlines()[0]}") from error
+    if "/" not in args.repo_id or args.repo_id.startswith("local/"):
+        raise UsageError(f"--repo-id {args.repo_id!r} must be OWNER/NAME on the hub (not local/...)")
+    try:
+        report = check_dataset(args.root, repo_id=args.repo_id)
+    except CheckInputError as error:
+        raise UsageError(error) from error
+    if not report.ok:
+        print(report.summary(), file=sys.stderr)
+        print(f"lerobot-lang push: error: refusing to push {report.root}: the check found {len(report.errors)} "
+              "error(s) (above)", file=sys.stderr)
+        return 1
+    if args.dry_run:
+        print(_dry_run_text(report.root, args, report, has_token=get_token() is not None))
+        return 0
+    if get_token() is None:
+        raise UsageError("no Hugging Face token: run `hf auth login` or set HF_TOKEN")
+    return _push(report, args)
+
+
+def _push(report: CheckReport, args: argparse.Namespace) -> int:
+    import httpx
+
+    try:
+        push_dataset(report.root, args.repo_id, report, private=args.private, revision=args.revision)
+    except (OSError, httpx.HTTPError) as error:  # offline mode, refused connection, HTTP errors (HfHubHTTPError)
+        reason = str(error).strip().splitlines()[0] if str(error).strip() else type(error).__name__
+        print(f"lerobot-lang push: error: cannot push to the hub ({type(error).__name__}): {reason}", file=sys.stderr)
+        return 1
+    print(f"pushed {report.root} to https://huggingface.co/datasets/{args.repo_id}"
+          f"{f' (branch {args.revision})' if args.revision else ''}")
+    return 0
+
+
+def _dry_run_text(root: Path, args: argparse.Namespace, report: CheckReport, has_token: bool) -> str:
+    from lerobot.datasets.dataset_metadata import CODEBASE_VERSION
+
+    files = upload_files(root)
+    size = sum((root / f).stat().st_size for f in files)
+    target = f"datasets/{args.repo_id} ({'private' if args.private else 'public'}, branch {args.revision or 'main'})"
+    lines = [f"dry run: the check passed; push_to_hub would upload {len(files)} files ({size / 1e6:.2f} MB) to {target}"]
+    lines += [f"  {(root / f).stat().st_size:>12,d}  {f}" for f in files]
+    lines += [f"  then README.md (the dataset card below), and it tags the revision {CODEBASE_VERSION}",
+              f"token: {'found' if has_token else 'none found: a real push needs HF_TOKEN or `hf auth login`'}",
+              "", "---- README.md ----", dataset_card(root, args.repo_id, report)]
+    return "\n".join(lines)
