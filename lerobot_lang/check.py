@@ -288,7 +288,7 @@ def _rel(root: Path, path: Path) -> str:
 
 
 def _check_schema(info, files: list[_DataFile], out: _Collector) -> None:
-    expected = {k: spec for k, spec in info.features.items() if spec["dtype"] not in ("video", "image")}
+    expected = {k: spec for k, spec in info.features.items() if spec["dtype"] != "video"}
     for data in files:
         columns = set(data.table.column_names)
         for key in sorted(set(expected) - columns):
@@ -297,8 +297,8 @@ def _check_schema(info, files: list[_DataFile], out: _Collector) -> None:
             out.add("schema", ERROR, data.relpath, key, "column not declared in meta/info.json features")
         for key in sorted(set(expected) & columns):
             spec = expected[key]
-            if spec["dtype"] == "language":
-                _check_language_type(data, key, out)
+            if spec["dtype"] in ("language", "image"):
+                _check_cast(data, key, spec, out)
             else:
                 _check_numeric_column(data, key, spec, out)
 
@@ -338,21 +338,21 @@ def _check_numeric_column(data: _DataFile, key: str, spec: dict, out: _Collector
                 f"dtype is {array.type} in the parquet, meta/info.json says {spec['dtype']}")
 
 
-def _check_language_type(data: _DataFile, key: str, out: _Collector) -> None:
-    """The column must cast to lerobot's language feature the way ``datasets`` casts it on loading.
+def _check_cast(data: _DataFile, key: str, spec: dict, out: _Collector) -> None:
+    """Language and image columns must cast to lerobot's feature, as ``datasets`` casts them on loading.
 
-    (lerobot's own writer leaves null, float64 and struct children that only this cast normalises.)
+    (lerobot's own language writer leaves null, float64 and struct children that only this cast
+    normalises; images are ``{bytes, path}`` structs.)
     """
-    import datasets
     from datasets.table import table_cast
-    from lerobot.datasets.language import language_events_column_feature, language_persistent_column_feature
+    from lerobot.datasets.feature_utils import get_hf_features_from_features
 
-    feature = language_persistent_column_feature() if key == "language_persistent" else language_events_column_feature()
+    schema = get_hf_features_from_features({key: spec}).arrow_schema
     try:
-        table_cast(data.table.select([key]), datasets.Features({key: feature}).arrow_schema)
+        table_cast(data.table.select([key]), schema)
     except (ValueError, TypeError, NotImplementedError) as error:
         out.add("schema", ERROR, data.relpath, key, f"{data.table.schema.field(key).type} does not cast to "
-                f"lerobot's language feature: {str(error).splitlines()[0]}")
+                f"lerobot's {spec['dtype']} feature: {str(error).splitlines()[0]}")
 
 
 def _storage(array):
