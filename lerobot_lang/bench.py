@@ -44,9 +44,16 @@ def eval_command(policy: Path, protocol: str, task: str, episodes: int, batch_si
     bin_dir = Path(sys.executable).parent
     return [str(bin_dir / "lerobot-eval"), f"--policy.path={policy}", "--policy.device=cpu", *policy_args,
             "--env.type=lang_tabletop", f"--env.task={task}", f"--env.record_dir={out / 'records'}",
-            *(["--env.subtask_commands=true"] if subtask_commands else []), *PROTOCOLS[protocol],
+            *(subtask_command_args(policy) if subtask_commands else []), *PROTOCOLS[protocol],
             f"--eval.n_episodes={episodes}", f"--eval.batch_size={batch_size}", f"--seed={EVAL_SEED}",
             f"--output_dir={out / 'eval'}"]
+
+
+def subtask_command_args(policy: Path) -> list[str]:
+    """LP's two commands in turn; a one-shot LP then starts a new run at the second (LP's Seq evaluation)."""
+    config = json.loads((policy / "config.json").read_text())
+    lp = config.get("type") == "languagepolicies" and not config.get("adaptive", False)
+    return ["--env.subtask_commands=true", *(["--policy.restart_on_new_command=true"] if lp else [])]
 
 
 def run_protocol(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,

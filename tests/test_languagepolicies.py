@@ -202,6 +202,7 @@ def test_reset_clears_the_episode():
 
 @pytest.mark.parametrize("adaptive", [False, True])
 def test_adaptive_model_re_perceives_one_shot_keeps_its_first_context(adaptive, monkeypatch):
+    # (the one-shot default: restart_on_new_command=False, one command per episode)
     policy, reference = make_policy(adaptive=adaptive), make_policy(adaptive=adaptive)
     encoded = []
     encode = policy.model.encode
@@ -221,6 +222,20 @@ def test_adaptive_model_re_perceives_one_shot_keeps_its_first_context(adaptive, 
         assert torch.equal(changed_task, unchanged_task) and torch.equal(changed_scene, unchanged_scene)
 
 
+def test_one_shot_restarts_on_a_new_command_for_that_element_only():
+    policy, fresh = make_policy(restart_on_new_command=True), make_policy()
+    two = lambda first, second, state: {**observation(first, state=state, batch=2), "task": [first, second]}
+    for step in range(5):
+        act(policy, two("pick the red cup", "pick the red cup", torch.full((7,), 0.1 * step)))
+    now = torch.full((7,), 0.3)
+    restarted = act(policy, two("pick the red cup", "pour all of it into the yellow bowl", now), seed=7)
+    reference = act(fresh, two("pick the red cup", "pour all of it into the yellow bowl", now), seed=7)
+    torch.testing.assert_close(restarted[1], reference[1])  # a new LP run from the current state
+    assert not torch.allclose(restarted[0], reference[0])  # element 0 carries on with its first run
+    torch.testing.assert_close(policy.last_phase[1], fresh.last_phase[1])  # its phase starts over
+    assert policy._tasks == ["pick the red cup", "pour all of it into the yellow bowl"]
+
+
 # ---------------------------------------------------------------------------------------- training
 
 
@@ -236,6 +251,24 @@ def test_episode_cache_gives_whole_episodes_from_their_start(tiny_dataset):
     assert draw.targets.abs().max() <= 1 + 1e-5 and draw.start.abs().max() <= 1 + 1e-5
     short = make_policy(dataset_meta(tiny_dataset), max_length=20).episodes.draw(torch.tensor([0]), 0.0)
     assert short.length.item() == 20 and short.mask.all()  # longer episodes are resampled to T (LP)
+
+
+def test_subtask_training_draws_each_subtask_from_its_own_start(tmp_path):
+    root = tmp_path / "pick_pour"
+    build_sim("pick_pour", 1, 0, root, camera_size=(32, 32))
+    entry = sidecar(root)[0]
+    pick, pour = entry["subtasks"]
+    policy = make_policy(dataset_meta(root), max_length=256, train_on_subtasks=True)
+    draw = policy.episodes.draw(torch.tensor([0, 0]), 0.0, frame_index=torch.tensor([pick["start"], pour["start"] + 3]))
+    assert draw.sentences == [pick["text"], pour["text"]]
+    assert draw.length.tolist() == [pick["end"] - pick["start"], pour["end"] - pour["start"]]
+    whole = make_policy(dataset_meta(root), max_length=256).episodes.draw(torch.tensor([0]), 0.0)
+    torch.testing.assert_close(draw.targets[1, 0], whole.targets[0, pour["start"]])  # the pour starts mid-episode
+    cup, bowl = (draw.target_slots[i, 0].argmax().item() for i in (0, 1))
+    assert cup != bowl and draw.objects[0, 0, cup, 0] >= 21 and draw.objects[1, 0, bowl, 0] <= 20  # cup ids 21-23
+    torch.manual_seed(0)
+    augmented = policy.episodes.draw(torch.tensor([0] * 8), 1.0, frame_index=torch.tensor([pour["start"]] * 8))
+    assert pour["text"] not in augmented.sentences and all(s.split()[0] != "grab" for s in augmented.sentences)
 
 
 def test_interjections_switch_the_training_sentence_and_target(tmp_path):

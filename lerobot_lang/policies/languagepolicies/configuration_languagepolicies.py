@@ -111,6 +111,11 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     """Probability that ``forward`` trains on one of the episode's ``task_aug`` paraphrases instead
     of its sentence (read from the sidecar; lerobot itself only ever passes the canonical task)."""
 
+    train_on_subtasks: bool = False
+    """Train on each sub-task (the dataset's ``subtask`` rows: for pick_pour the pick, then the pour)
+    as its own trajectory with its own sentence, as LP's data is organised, instead of on whole
+    episodes. Evaluate such a model with LP's two commands (``--env.subtask_commands=true``)."""
+
     # Inference.
     mc_samples: int = 250
     """MC-dropout samples per step (LP 250), run as one batch; the action is their mean and their
@@ -122,6 +127,12 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     step and the sentence is re-encoded when a batch element's ``task`` changes (interjections);
     training then uses per-frame detections and the interjection's sentence from its frame on.
     False: LP's one-shot perception at the first step."""
+    restart_on_new_command: bool = False
+    """One-shot model: when a batch element's ``task`` changes (LP's next sub-task command, e.g. the
+    pour after the pick), start a new LP run for it from the current state: new start joints,
+    sentence, perception and phase, as LP's evaluator runs each command. False: the first command
+    holds for the whole episode (LP's one-shot model as trained on whole episodes). ``lerobot-lang
+    bench --subtask-commands`` switches it on. (The adaptive model re-encodes and carries on.)"""
 
     # Training preset (LP: Adam 1e-4, batch 16, no gradient clipping, §1.3).
     optimizer_lr: float = 1e-4

@@ -15,6 +15,12 @@ is the task until the first interjection, then each interjection's text from its
 attention target of frame t is the detection slot(s) whose class id is the target's
 (``spec["target"]``, and ``spec["final"]["target"]`` after an interjection). For pick_pour that is
 the cup for the whole episode (LP has no combined task: it trains pick and pour separately).
+
+With ``split_subtasks`` the cache holds LP's own unit instead: each ``subtask`` row of an episode
+(for pick_pour: the pick, then the pour) is a trajectory of its own, from its first frame, with the
+sub-task's sentence, its target (the cup for the pick, the bowl for the pour; found by parsing the
+sentence against the scene) and freshly generated paraphrases of it (seeded per episode). A sampled
+frame then stands for the sub-task it lies in (the batch's ``frame_index``).
 """
 
 from __future__ import annotations
@@ -30,7 +36,8 @@ import torch
 from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
-from lerobot_lang.language import ObjectSpec
+from lerobot_lang.language import ObjectSpec, parse_command
+from lerobot_lang.language.sentences import generate_paraphrases, make_spec
 
 from .configuration_languagepolicies import OBS_OBJECTS
 
@@ -71,9 +78,12 @@ class _Episode:
 class EpisodeCache:
     """Every episode of a dataset, normalised and padded to T, indexed by ``episode_index``."""
 
-    def __init__(self, episodes: dict[int, _Episode], low: np.ndarray, high: np.ndarray, max_length: int):
+    def __init__(self, episodes: dict[tuple[int, int], _Episode], low: np.ndarray, high: np.ndarray, max_length: int):
+        """``episodes`` is keyed by (episode_index, first frame): one key per episode, or per sub-task."""
         self.max_length = max_length
-        self.rows = {index: row for row, index in enumerate(episodes)}
+        self.rows: dict[int, list[tuple[int, int]]] = {}  # episode_index -> [(first frame, cache row)]
+        for row, (index, first) in enumerate(episodes):
+            self.rows.setdefault(index, []).append((first, row))
         eps = list(episodes.values())
         self.start = _normalise(torch.from_numpy(np.stack([e.start for e in eps])), low, high)
         self.targets = _normalise(torch.from_numpy(np.stack([e.targets for e in eps])), low, high)
@@ -84,7 +94,7 @@ class EpisodeCache:
         self.paraphrases = [e.paraphrases for e in eps]
 
     @classmethod
-    def from_dataset(cls, root: Path, stats: dict, max_length: int) -> EpisodeCache:
+    def from_dataset(cls, root: Path, stats: dict, max_length: int, split_subtasks: bool = False) -> EpisodeCache:
         """Read ``root``'s data parquet files and sidecar; ``stats`` are the processor's (LP min-max)."""
         root = Path(root)
         frames = _read_frames(root)
@@ -93,14 +103,22 @@ class EpisodeCache:
         for index, rows in _episode_rows(frames["episode_index"], frames["frame_index"]).items():
             if index not in entries:
                 raise ValueError(f"episode {index} of {root} has no entry in {SIDECAR}")
-            episodes[index] = _make_episode({k: v[rows] for k, v in frames.items()}, entries[index], max_length)
+            episode = {k: v[rows] for k, v in frames.items()}
+            if split_subtasks and entries[index].get("subtasks"):
+                for sub in entries[index]["subtasks"]:
+                    part = {k: v[sub["start"]:sub["end"]] for k, v in episode.items()}
+                    episodes[index, sub["start"]] = _make_subtask_episode(part, entries[index], sub, max_length)
+            else:
+                episodes[index, 0] = _make_episode(episode, entries[index], max_length)
         low, high = (np.asarray(stats[OBS_STATE][k], dtype=np.float32) for k in ("min", "max"))
         return cls(episodes, low, high, max_length)
 
-    def draw(self, episode_index: Tensor, paraphrase_prob: float) -> EpisodeDraw:
-        """The whole episodes of ``episode_index`` (B,); each task becomes one of its paraphrases
-        with probability ``paraphrase_prob`` (torch's global RNG)."""
-        rows = torch.tensor([self._row(int(i)) for i in episode_index.reshape(-1)])
+    def draw(self, episode_index: Tensor, paraphrase_prob: float, frame_index: Tensor | None = None) -> EpisodeDraw:
+        """The whole episodes (or sub-tasks, at ``frame_index``) of ``episode_index`` (B,); each task
+        becomes one of its paraphrases with probability ``paraphrase_prob`` (torch's global RNG)."""
+        frames = [0] * episode_index.numel() if frame_index is None else frame_index.reshape(-1).tolist()
+        rows = torch.tensor([self._row(int(i), int(f)) for i, f in zip(episode_index.reshape(-1).tolist(), frames,
+                                                                        strict=True)])
         steps = torch.arange(self.max_length)
         length = self.length[rows]
         target_class = self.target_class[rows]
@@ -118,11 +136,13 @@ class EpisodeCache:
             sentences=sentences,
         )
 
-    def _row(self, episode_index: int) -> int:
+    def _row(self, episode_index: int, frame: int = 0) -> int:
+        """The cache row of the episode (or of its sub-task that holds ``frame``)."""
         if episode_index not in self.rows:
             raise KeyError(f"episode {episode_index} is not in the policy's episode cache "
                            f"({len(self.rows)} episodes, from {min(self.rows)})")
-        return self.rows[episode_index]
+        parts = self.rows[episode_index]
+        return next((row for first, row in reversed(parts) if first <= frame), parts[0][1])
 
     def _sentences(self, rows: list[int], paraphrase_prob: float) -> tuple[Tensor, list[str]]:
         ids = torch.zeros(len(rows), self.max_length, dtype=torch.long)
@@ -209,6 +229,21 @@ def _make_episode(frames: dict[str, np.ndarray], entry: dict, max_length: int) -
         segments=segments,
         paraphrases=list(entry.get("task_aug", [])),
     )
+
+
+def _make_subtask_episode(frames: dict[str, np.ndarray], entry: dict, sub: dict, max_length: int) -> _Episode:
+    """One sub-task of an episode as its own LP trajectory (see the module docstring)."""
+    scene = [ObjectSpec(o["kind"], o["color"], o.get("size"), o.get("shape")) for o in entry["spec"]["scene"]]
+    try:
+        command = parse_command(sub["text"], scene)
+    except ValueError as error:
+        raise ValueError(f"episode {entry['episode_index']}: sub-task sentence {sub['text']!r} does not parse "
+                         f"against its scene ({error})") from None
+    rng = np.random.default_rng([int(entry["episode_index"]), int(sub["start"])])
+    spec = make_spec(command.action, scene, rng, target_index=command.target_index, amount=command.amount)
+    subtask_entry = {"task": sub["text"], "interjections": [], "spec": {"target": scene[command.target_index].to_dict()},
+                     "task_aug": generate_paraphrases(spec, scene, rng, exclude=(sub["text"],))}
+    return _make_episode(frames, subtask_entry, max_length)
 
 
 def _source_frames(steps: int, max_length: int) -> np.ndarray:

@@ -198,7 +198,8 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         if dataset_meta is None:
             return None
         stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, self.config.min_norm_range)
-        return EpisodeCache.from_dataset(dataset_meta.root, stats, self.config.max_length)
+        return EpisodeCache.from_dataset(dataset_meta.root, stats, self.config.max_length,
+                                         split_subtasks=self.config.train_on_subtasks)
 
     def get_optim_params(self) -> dict:
         return self.parameters()
@@ -233,6 +234,8 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
             self._begin_episode(state, objects, tasks)
         elif self.config.adaptive:
             self._update_perception(objects, tasks)
+        elif self.config.restart_on_new_command and tasks != self._tasks:
+            self._restart_changed(state, objects, tasks)
         self._h = self.model.cell(state, self._h)
         action, phase, spread = self._mc_step(self._context, self._h)
         action = torch.where(self._stopped[:, None], self._held, action)
@@ -249,6 +252,18 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         self._h = state.new_zeros(state.shape[0], self.config.controller_units)
         self._stopped = torch.zeros(state.shape[0], dtype=torch.bool, device=state.device)
         self._held = torch.zeros_like(state)
+
+    def _restart_changed(self, state: Tensor, objects: Tensor, tasks: list[str]) -> None:
+        """One-shot model, new command for some elements: LP's reset for just those, from this step."""
+        changed = torch.tensor([old != new for old, new in zip(self._tasks, tasks, strict=True)])
+        idx = changed.nonzero().flatten().tolist()
+        language = self.model.encode([tasks[i] for i in idx])
+        context, logits = self.model.perceive(language, objects[idx], state[idx])
+        self._start[idx], self._language[idx], self._context[idx] = state[idx], language, context
+        self._h[idx], self._stopped[idx] = 0.0, False
+        attention = self.last_attention.clone()
+        attention[idx] = torch.softmax(logits, dim=-1)
+        self.last_attention, self._tasks = attention, list(tasks)
 
     def _update_perception(self, objects: Tensor, tasks: list[str]) -> None:
         """Adaptive model: re-encode changed sentences, re-run attention on this step's detections."""
@@ -279,7 +294,8 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         if self.episodes is None:
             raise RuntimeError("LanguagePolicies trains on whole episodes: build the policy with dataset_meta "
                                "(lerobot's make_policy passes it)")
-        draw = self.episodes.draw(batch["episode_index"], self.config.task_aug_prob if self.training else 0.0)
+        draw = self.episodes.draw(batch["episode_index"], self.config.task_aug_prob if self.training else 0.0,
+                                  batch.get("frame_index") if self.config.train_on_subtasks else None)
         losses = self._losses(draw.to(batch["episode_index"].device))
         c = self.config
         weights = {"attention": c.attention_loss_weight, "trajectory": c.trajectory_loss_weight,
