@@ -406,5 +406,5 @@ def run_bench(args: argparse.Namespace) -> int:
 COMMANDS: list[Callable[[argparse._SubParsersAction], None]] = [add_demo, add_build, add_viz, add_bench]
 BUILD_SOURCES: list[Callable[[argparse._SubParsersAction], None]] = [add_build_sim]
 # Commands defined beside the code they drive; each module has ``add_parser(subparsers)``.
-COMMAND_MODULES: tuple[str, ...] = ("lerobot_lang.check", "lerobot_lang.augment.cli", "lerobot_lang.hub")
+COMMAND_MODULES: tuple[str, ...] = ("lerobot_lang.check", "lerobot_lang.augment.cli", "lerobot_lang.hub", "lerobot_lang.ers.cli")
 BUILD_SOURCE_MODULES: tuple[str, ...] = ("dataset_builders.languagepolicies", "dataset_builders.asor")

@@ -1,0 +1,223 @@
+"""``lerobot-lang ers generate|train|evaluate|plot``: the ease-of-reach score (seed 001, ch. 3).
+
+Heavy imports (mujoco, mink, ompl, sklearn, matplotlib, rerun) happen inside the run functions,
+so ``--help`` answers at once.
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+DEFAULT_CACHE = Path("outputs/ers/cache")
+
+EPILOG_GENERATE = """examples:
+  lerobot-lang ers generate --out outputs/ers/train --scenes 100 --seed 0
+  lerobot-lang ers generate --out outputs/ers/test --scenes 45 --seed 100000 --workers 2
+  lerobot-lang ers generate --out /tmp/ers_tiny --scenes 3 --grid 4 --azimuths 4 --plan-time 0.05 --scene-plan-time 0.05
+
+Labels are stored one atomic file per scene (<out>/scenes/scene_NNNNN.npz); running the same
+command again after an interruption labels only the missing scenes. The empty-scene table (IK
+solutions and obstacle-free paths, shared by all scenes with the same grid/approaches/plan time)
+is cached in --cache."""
+
+EPILOG_TRAIN = """examples:
+  lerobot-lang ers train --data outputs/ers/train --out outputs/ers/model.skops
+  lerobot-lang ers train --data outputs/ers/train outputs/ers/more --trees 200 --out outputs/ers/model.skops"""
+
+EPILOG_EVALUATE = """examples:
+  lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval
+
+Writes <out>/report.json (per scene and per obstacle count) and <out>/table.md (Table 3.1's shape)."""
+
+EPILOG_PLOT = """examples:
+  lerobot-lang ers plot --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/plots
+  lerobot-lang ers plot --data outputs/ers/test --scenes 2 5 --out outputs/ers/plots --rrd
+
+Writes ring.png (the empty-scene ERS, like Fig. 3.3) and, per scene, scene_NNNNN.png with the
+brute-force and (with --model) the estimated ERS heat maps under the scene (like Fig. 3.5);
+--rrd adds a rerun recording ers.rrd with the scenes, the grid and the heat maps."""
+
+
+def add_parser(subparsers: argparse._SubParsersAction) -> None:
+    ers = subparsers.add_parser("ers", help="ease-of-reach score: brute-force labels, estimator, evaluation, plots",
+                                description="Ease-of-reach score (Abolghasemi, ch. 3): where to put a mobile "
+                                            "base so that the arm can grasp a cup among obstacles.")
+    commands = ers.add_subparsers(dest="ers_command", required=True, metavar="STEP")
+    fmt = argparse.RawDescriptionHelpFormatter
+
+    gen = commands.add_parser("generate", help="brute-force CDGT / ERS labels for seeded scenes (resumable)",
+                              description="Brute-force ERS (mink IK + OMPL RRT-Connect) on a grid of base "
+                                          "positions for seeded scenes with 1-9 obstacles.",
+                              epilog=EPILOG_GENERATE, formatter_class=fmt)
+    gen.add_argument("--out", type=Path, required=True, help="generation folder (created; resumed if present)")
+    gen.add_argument("--scenes", type=int, default=100, help="number of scenes (default 100, the seed's count)")
+    gen.add_argument("--seed", type=int, default=0, help="scene i uses seed SEED + i (default 0)")
+    gen.add_argument("--grid", type=int, default=20, help="grid points per side (default 20)")
+    gen.add_argument("--grid-half", type=float, default=1.0, help="grid half-extent in m (default 1.0)")
+    gen.add_argument("--azimuths", type=int, default=8, help="approaches per elevation ring (default 8: 17 in all)")
+    gen.add_argument("--plan-time", type=float, default=0.5,
+                     help="RRT-Connect seconds per problem in the empty scene, computed once (default 0.5)")
+    gen.add_argument("--scene-plan-time", type=float, default=0.1,
+                     help="RRT-Connect seconds per problem in a scene with obstacles (default 0.1)")
+    gen.add_argument("--workers", type=int, default=2, help="processes (default 2)")
+    gen.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help=f"empty-scene table cache (default {DEFAULT_CACHE})")
+    gen.set_defaults(run=run_generate)
+
+    train = commands.add_parser("train", help="fit the bagged regression trees on generated labels",
+                                description="Fit 200 bagged CART regression trees (L1, L2, theta, L3, force "
+                                            "field -> ERS) and save them with skops.",
+                                epilog=EPILOG_TRAIN, formatter_class=fmt)
+    train.add_argument("--data", type=Path, nargs="+", required=True, help="generation folder(s)")
+    train.add_argument("--out", type=Path, required=True, help="model file (.skops)")
+    train.add_argument("--trees", type=int, default=200, help="number of trees (default 200)")
+    train.add_argument("--seed", type=int, default=0, help="bagging seed")
+    train.set_defaults(run=run_train)
+
+    ev = commands.add_parser("evaluate", help="ARE per obstacle count, error types, timing, chosen position",
+                             description="Compare the estimator with brute-force labels of test scenes.",
+                             epilog=EPILOG_EVALUATE, formatter_class=fmt)
+    ev.add_argument("--data", type=Path, required=True, help="generation folder of test scenes")
+    ev.add_argument("--model", type=Path, required=True, help="model file written by 'ers train'")
+    ev.add_argument("--out", type=Path, required=True, help="output folder")
+    ev.set_defaults(run=run_evaluate)
+
+    plot = commands.add_parser("plot", help="heat maps of brute-force vs estimated ERS (PNG, optional .rrd)",
+                               description="Heat maps of ERS under the scene, like the seed's Figs. 3.3 and 3.5.",
+                               epilog=EPILOG_PLOT, formatter_class=fmt)
+    plot.add_argument("--data", type=Path, required=True, help="generation folder")
+    plot.add_argument("--model", type=Path, default=None, help="model file: adds the estimated heat map")
+    plot.add_argument("--scenes", type=int, nargs="*", default=None, help="scene indices (default: the first 4)")
+    plot.add_argument("--out", type=Path, required=True, help="output folder")
+    plot.add_argument("--rrd", action="store_true", help="also write ers.rrd (rerun)")
+    plot.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="empty-scene table cache (for ring.png)")
+    plot.set_defaults(run=run_plot)
+
+
+def _usage_error(message: str):
+    from lerobot_lang.cli import UsageError
+
+    return UsageError(message)
+
+
+def _check_positive(args, *names: str) -> None:
+    for name in names:
+        if getattr(args, name) <= 0:
+            raise _usage_error(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+
+
+def _require_generation(folder: Path) -> None:
+    if not (folder / "generation.json").is_file():
+        raise _usage_error(f"{folder} is not an 'ers generate' folder (no generation.json)")
+    if not any((folder / "scenes").glob("scene_*.npz")):
+        raise _usage_error(f"{folder}/scenes holds no labelled scene yet (run 'ers generate')")
+
+
+def _require_model(path: Path) -> None:
+    if not path.is_file():
+        raise _usage_error(f"--model {path} does not exist")
+
+
+def run_generate(args) -> int:
+    _check_positive(args, "scenes", "grid", "grid_half", "azimuths", "plan_time", "scene_plan_time", "workers")
+    if args.out.exists() and not args.out.is_dir():
+        raise _usage_error(f"--out {args.out} exists and is not a directory")
+    from lerobot_lang.ers.cdgt import ErsConfig
+    from lerobot_lang.ers.dataset import GenerationMismatch, generate, load_labels
+
+    config = ErsConfig(grid_n=args.grid, grid_half=args.grid_half, n_azimuth=args.azimuths, plan_time=args.plan_time,
+                       scene_plan_time=args.scene_plan_time)
+    try:
+        done = generate(args.out, args.scenes, args.seed, config, args.cache, workers=args.workers)
+    except GenerationMismatch as error:
+        raise _usage_error(str(error)) from error
+    labels = [lab for lab in load_labels(args.out) if lab.index < args.scenes]
+    seconds = [lab.seconds for lab in labels]
+    print(f"labelled {len(done)} new scene(s); {len(labels)} in {args.out}; "
+          f"brute force {sum(seconds) / max(1, len(seconds)):.2f} s/scene on average")
+    return 0
+
+
+def _features_and_labels(folders: list[Path]):
+    import numpy as np
+
+    from lerobot_lang.ers.dataset import load_generation_config, load_labels
+    from lerobot_lang.ers.features import scene_features
+    from lerobot_lang.ers.scene import grid_points
+
+    xs, ys, max_cdgt, configs = [], [], set(), set()
+    for folder in folders:
+        config, _ = load_generation_config(folder)
+        configs.add((config.grid_n, config.grid_half, config.n_azimuth))
+        points = grid_points(config.grid_n, config.grid_half)
+        for label in load_labels(folder):
+            xs.append(scene_features(label.scene, points))
+            ys.append(label.ers)
+            max_cdgt.add(label.max_empty_cdgt)
+    if len(configs) > 1 or len(max_cdgt) > 1:
+        raise _usage_error(f"--data folders use different grids/approaches: {sorted(configs)}")
+    return np.vstack(xs), np.concatenate(ys), max_cdgt.pop(), len(xs)
+
+
+def run_train(args) -> int:
+    _check_positive(args, "trees")
+    for folder in args.data:
+        _require_generation(folder)
+    import time
+
+    from lerobot_lang.ers.estimator import ErsEstimator
+
+    x, y, max_cdgt, n_scenes = _features_and_labels(args.data)
+    start = time.perf_counter()
+    from tqdm import tqdm
+
+    with tqdm(total=1, desc=f"fitting {args.trees} trees on {len(x)} samples", unit="fit") as bar:
+        estimator = ErsEstimator(max_cdgt, n_trees=args.trees, seed=args.seed, n_jobs=1).fit(x, y)
+        bar.update(1)
+    estimator.save(args.out)
+    print(f"trained on {len(x)} samples ({n_scenes} scenes) in {time.perf_counter() - start:.1f} s -> {args.out}")
+    return 0
+
+
+def run_evaluate(args) -> int:
+    _require_generation(args.data)
+    _require_model(args.model)
+    from lerobot_lang.ers.estimator import ErsEstimator, UntrustedModelError
+    from lerobot_lang.ers.report import evaluate_folder, write_report
+
+    try:
+        estimator = ErsEstimator.load(args.model)
+    except (UntrustedModelError, ValueError) as error:
+        raise _usage_error(str(error)) from error
+    report = evaluate_folder(args.data, estimator)
+    write_report(args.out, report)
+    print(report["markdown"])
+    print(f"-> {args.out}/report.json, {args.out}/table.md")
+    return 0
+
+
+def run_plot(args) -> int:
+    _require_generation(args.data)
+    if args.model is not None:
+        _require_model(args.model)
+    from lerobot_lang.ers.dataset import load_generation_config, load_labels
+    from lerobot_lang.ers.plots import write_plots
+
+    labels = {lab.index: lab for lab in load_labels(args.data)}
+    wanted = args.scenes if args.scenes else sorted(labels)[:4]
+    missing = [i for i in wanted if i not in labels]
+    if missing:
+        raise _usage_error(f"--scenes {missing} not labelled in {args.data}/scenes")
+    estimator = None
+    if args.model is not None:
+        from lerobot_lang.ers.estimator import ErsEstimator, UntrustedModelError
+
+        try:
+            estimator = ErsEstimator.load(args.model)
+        except (UntrustedModelError, ValueError) as error:
+            raise _usage_error(str(error)) from error
+    config, _ = load_generation_config(args.data)
+    written = write_plots(args.out, [labels[i] for i in wanted], config, estimator, args.cache, rrd=args.rrd)
+    for path in written:
+        print(path)
+    return 0

@@ -1,0 +1,89 @@
+"""The ERS estimator: 200 bagged CART regression trees on the five features (seed 001, ch. 3).
+
+"We use the CART algorithm to create 200 regression decision trees ... [and] the bootstrap
+aggregating ("bagging") method to predict the value of the ERS": scikit-learn's BaggingRegressor
+over DecisionTreeRegressor (CART). Brute-force ERS values are multiples of 1 / max CDGT(p, {}), so
+an average of trees below half of that step is reported as 0 (our choice: it keeps the estimate
+from being a small positive number where every brute-force neighbour is 0, which would be a Type 3
+error). Saved with skops; loading accepts only the types listed in TRUSTED_TYPES.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lang.ers.features import FEATURES
+
+N_TREES = 200
+# skops refuses every type it does not know to be safe; a bagged tree model only adds sklearn's Tree.
+TRUSTED_TYPES = frozenset({"sklearn.tree._tree.Tree"})
+
+
+class UntrustedModelError(ValueError):
+    """A model file holds types outside TRUSTED_TYPES."""
+
+
+class ErsEstimator:
+    """Bagged regression trees mapping FEATURES to ERS in [0, 1]."""
+
+    def __init__(self, max_empty_cdgt: int, n_trees: int = N_TREES, seed: int = 0, n_jobs: int = 1, model=None):
+        from sklearn.ensemble import BaggingRegressor
+        from sklearn.tree import DecisionTreeRegressor
+
+        self.max_empty_cdgt = int(max_empty_cdgt)
+        self.model = model or BaggingRegressor(DecisionTreeRegressor(), n_estimators=n_trees, random_state=seed,
+                                               n_jobs=n_jobs)
+        self.n_train = 0
+
+    @property
+    def zero_below(self) -> float:
+        return 0.5 / max(1, self.max_empty_cdgt)
+
+    def fit(self, features: np.ndarray, ers: np.ndarray) -> ErsEstimator:
+        self.model.fit(np.asarray(features, dtype=np.float64), np.asarray(ers, dtype=np.float64))
+        self.n_train = len(features)
+        return self
+
+    def predict(self, features: np.ndarray) -> np.ndarray:
+        est = np.clip(self.bagged_mean(features), 0.0, 1.0)
+        return np.where(est < self.zero_below, 0.0, est)
+
+    def bagged_mean(self, features: np.ndarray) -> np.ndarray:
+        """The BaggingRegressor's prediction (the trees' mean), walking each fitted tree directly.
+
+        ``BaggingRegressor.predict`` validates the input and dispatches through joblib once per
+        call and every tree once more; for one scene (400 points) that overhead is most of the time.
+        """
+        x = np.asarray(features, dtype=np.float32)
+        total = np.zeros(len(x))
+        for tree, columns in zip(self.model.estimators_, self.model.estimators_features_, strict=True):
+            total += tree.tree_.predict(np.ascontiguousarray(x[:, columns])).reshape(len(x), -1)[:, 0]
+        return total / len(self.model.estimators_)
+
+    def save(self, path) -> Path:
+        import skops.io as sio
+
+        from lerobot_lang.ers.io import atomic_write_bytes
+
+        self.model.n_jobs = 1
+        payload = {"model": self.model, "max_empty_cdgt": self.max_empty_cdgt, "n_train": self.n_train,
+                   "features": list(FEATURES)}
+        return atomic_write_bytes(path, sio.dumps(payload))
+
+    @staticmethod
+    def load(path) -> ErsEstimator:
+        """Load a model saved by :meth:`save`, refusing files with types outside TRUSTED_TYPES."""
+        import skops.io as sio
+
+        data = Path(path).read_bytes()
+        untrusted = set(sio.get_untrusted_types(data=data))
+        if untrusted - TRUSTED_TYPES:
+            raise UntrustedModelError(f"{path}: refusing untrusted types {sorted(untrusted - TRUSTED_TYPES)}")
+        payload = sio.loads(data, trusted=sorted(untrusted))
+        if payload.get("features") != list(FEATURES):
+            raise ValueError(f"{path}: features {payload.get('features')} are not {list(FEATURES)}")
+        out = ErsEstimator(payload["max_empty_cdgt"], model=payload["model"])
+        out.n_train = int(payload["n_train"])
+        return out

@@ -1,0 +1,75 @@
+"""``ers evaluate``: the estimator against brute-force test labels, per scene and per obstacle count."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lang.ers.dataset import load_generation_config, load_labels
+from lerobot_lang.ers.estimator import ErsEstimator
+from lerobot_lang.ers.evaluate import (
+    average_relevant_error,
+    chosen_position,
+    error_types,
+    format_table,
+    table_by_obstacle_count,
+)
+from lerobot_lang.ers.features import scene_features
+from lerobot_lang.ers.io import atomic_write_bytes, atomic_write_json
+from lerobot_lang.ers.scene import grid_points
+
+
+def estimate_scene(estimator: ErsEstimator, scene, points: np.ndarray) -> tuple[np.ndarray, float]:
+    """ERS_est for every grid point, and the seconds it took (features + trees), best of 3 runs."""
+    best = np.inf
+    for _ in range(3):
+        start = time.perf_counter()
+        est = estimator.predict(scene_features(scene, points))
+        best = min(best, time.perf_counter() - start)
+    return est, best
+
+
+def evaluate_folder(folder: Path, estimator: ErsEstimator) -> dict:
+    """Per-scene ARE, error types, timings and chosen positions, plus Table 3.1's aggregation."""
+    from tqdm import tqdm
+
+    config, _ = load_generation_config(folder)
+    points = grid_points(config.grid_n, config.grid_half)
+    rows = []
+    for label in tqdm(load_labels(folder), desc="evaluating", unit="scene"):
+        est, seconds = estimate_scene(estimator, label.scene, points)
+        choice = chosen_position(label.ers, est, points)
+        rows.append({"index": label.index, "n_obstacles": label.n_obstacles,
+                     "are": average_relevant_error(label.ers, est), **error_types(label.ers, est),
+                     "brute_force_s": label.seconds, "estimate_s": seconds, "planned": label.planned,
+                     "ers_act_at_choice": choice.actual_at_choice, "ers_act_best": choice.actual_best,
+                     "choice_distance_m": choice.distance})
+    table = table_by_obstacle_count(rows)
+    brute, fast = np.array([r["brute_force_s"] for r in rows]), np.array([r["estimate_s"] for r in rows])
+    summary = {
+        "scenes": len(rows), "grid": config.grid_n, "approaches": 2 * config.n_azimuth + 1,
+        "are_average": float(np.mean([r["are"] for r in rows])),
+        "brute_force_s_mean": float(brute.mean()), "estimate_s_mean": float(fast.mean()),
+        "speedup_of_means": float(brute.mean() / fast.mean()),
+        "choice_feasible_share": float(np.mean([r["ers_act_at_choice"] > 0 for r in rows])),
+        "choice_ers_act_mean": float(np.mean([r["ers_act_at_choice"] for r in rows])),
+        "best_ers_act_mean": float(np.mean([r["ers_act_best"] for r in rows])),
+        "choice_distance_m_mean": float(np.mean([r["choice_distance_m"] for r in rows])),
+        "train_samples": estimator.n_train,
+    }
+    return {"summary": summary, "by_obstacles": table, "scenes": rows, "markdown": format_table(table, rows)}
+
+
+def write_report(out: Path, report: dict) -> None:
+    out = Path(out)
+    atomic_write_json(out / "report.json", {k: v for k, v in report.items() if k != "markdown"})
+    s = report["summary"]
+    text = (report["markdown"] + "\n\n"
+            f"brute force {s['brute_force_s_mean']:.2f} s/scene, estimator {1e3 * s['estimate_s_mean']:.2f} ms/scene "
+            f"({s['speedup_of_means']:.0f}x); argmax ERS_est is feasible in {100 * s['choice_feasible_share']:.0f} % of "
+            f"scenes, ERS_act there {s['choice_ers_act_mean']:.3f} vs best {s['best_ers_act_mean']:.3f}, "
+            f"{s['choice_distance_m_mean']:.3f} m from the nearest optimum\n")
+    atomic_write_bytes(out / "table.md", text.encode())
+    report["markdown"] = text

@@ -1,0 +1,189 @@
+"""Ease-of-reach score: brute-force CDGT/ERS, features, estimator, metrics and the ``ers`` CLI.
+
+The brute force runs on a 3 x 3 grid with 9 approaches and 0.05 s of planning, computed once.
+"""
+
+from __future__ import annotations
+
+import fractions
+
+import numpy as np
+import pytest
+
+from lerobot_lang.ers.cdgt import ErsConfig, compute_grasp_table, ers_from_cdgt, scene_cdgt
+from lerobot_lang.ers.evaluate import (
+    average_relevant_error,
+    chosen_position,
+    error_types,
+    relevant_points,
+    table_by_obstacle_count,
+)
+from lerobot_lang.ers.features import FEATURES, scene_features
+from lerobot_lang.ers.scene import ErsScene, Obstacle, grid_points, point_to_polygon_distance, sample_scene
+
+TINY = ErsConfig(grid_n=3, grid_half=0.5, n_azimuth=4, plan_time=0.05, scene_plan_time=0.05)
+
+
+@pytest.fixture(scope="module")
+def table():
+    return compute_grasp_table(TINY, workers=1)
+
+
+def test_sampled_obstacles_follow_the_seed_ranges():
+    scene = sample_scene(7, n_obstacles=9)
+    assert scene == sample_scene(7, n_obstacles=9)  # seeded
+    for o in scene.obstacles:
+        assert all(0.10 <= s <= 0.35 for s in (o.sx, o.sy, o.sz))
+        assert 0.10 <= point_to_polygon_distance(np.zeros((1, 2)), o.corners())[0] <= 1.0
+    assert 1 <= len(sample_scene(3).obstacles) <= 9
+
+
+def test_empty_scene_ers_is_at_most_one_and_zero_on_the_cup(table):
+    ers = ers_from_cdgt(table.cdgt, table.max_cdgt)
+    assert ers.max() == 1.0 and ers.min() >= 0.0
+    centre = int(np.argmin(np.linalg.norm(table.points, axis=1)))
+    assert ers[centre] == 0.0  # the base's pedestal would stand in the cup
+    assert table.feasible.shape == (9, 9) and table.cdgt.sum() > 0
+
+
+def test_ers_is_zero_out_of_reach():
+    far = compute_grasp_table(ErsConfig(grid_n=2, grid_half=1.4, n_azimuth=4, plan_time=0.05))
+    assert np.linalg.norm(far.points, axis=1).min() > far.reach
+    assert far.cdgt.sum() == 0
+
+
+def test_adding_obstacles_never_raises_cdgt(table):
+    """Eq. 3.1's remark / eq. 3.3: CDGT(p, O + o) <= CDGT(p, O) <= CDGT(p, {})."""
+    for seed in (1, 2):
+        scene = sample_scene(seed, n_obstacles=2)
+        extra = sample_scene(seed + 100, n_obstacles=2).obstacles
+        few = scene_cdgt(scene, table)
+        more = scene_cdgt(scene.with_obstacles(scene.obstacles + extra), table)
+        assert np.all(few.cdgt <= table.cdgt)
+        assert np.all(more.cdgt <= few.cdgt)
+        assert np.all((more.ers >= 0) & (more.ers <= 1))
+
+
+def test_an_obstacle_over_the_base_blocks_every_grasp_from_there(table):
+    p = int(np.argmax(table.cdgt))
+    x, y = table.points[p]
+    blocked = scene_cdgt(ErsScene(seed=0, obstacles=(Obstacle(x, y, 0.3, 0.3, 0.3, 0.0),)), table)
+    assert blocked.cdgt[p] == 0 and table.cdgt[p] > 0
+    assert blocked.cdgt.sum() < table.cdgt.sum()
+
+
+def test_features_of_a_hand_built_scene():
+    scene = ErsScene(seed=0, obstacles=(Obstacle(0.5, 0.0, 0.2, 0.2, 0.2, 0.0),))
+    f = dict(zip(FEATURES, scene_features(scene, np.array([[1.0, 0.0], [0.0, 1.0]])).T, strict=True))
+    np.testing.assert_allclose(f["L1"], [0.4, np.hypot(0.4, 0.9)], atol=1e-9)
+    np.testing.assert_allclose(f["L2"], [1.0, 1.0], atol=1e-9)
+    np.testing.assert_allclose(f["theta"], [0.0, np.arctan2(0.4, 0.9)], atol=1e-9)
+    np.testing.assert_allclose(f["L3"], [0.0, 0.8], atol=1e-9)  # blocked; free up to x = 0.4 on both sides
+    np.testing.assert_allclose(f["FF"], [0.008 / 0.25, 0.008 / 1.25], atol=1e-12)  # eq. 3.5
+
+
+def test_widest_path_with_a_rotated_obstacle_beside_the_path():
+    # A 0.2 m square turned 45 deg, centred 0.3 m off the line from (1, 0) to the cup: corner at 0.3 - 0.1 sqrt 2.
+    scene = ErsScene(seed=0, obstacles=(Obstacle(0.5, 0.3, 0.2, 0.2, 0.2, np.pi / 4),))
+    l3 = scene_features(scene, np.array([[1.0, 0.0]]))[0, FEATURES.index("L3")]
+    assert l3 == pytest.approx(2 * (0.3 - 0.1 * np.sqrt(2)))
+
+
+def test_are_and_error_types_on_a_hand_computed_grid():
+    act = np.array([0.0, 0.5, 1.0, 0.0, 0.25, 0.0])
+    est = np.array([0.0, 0.5, 0.75, 0.1, 0.0, 0.0])
+    assert relevant_points(act, est).tolist() == [False, True, True, True, True, False]
+    assert average_relevant_error(act, est) == pytest.approx((0 + 0.25 + 0.1 + 0.25) / 4)  # eqs. 3.6-3.7
+    assert error_types(act, est) == {"type1": 1, "type2": 1, "type3": 1}
+    assert average_relevant_error(np.zeros(4), np.zeros(4)) == 0.0
+    points = np.array([[0, 0], [1, 0], [2, 0], [3, 0], [4, 0], [5, 0]], dtype=float)
+    choice = chosen_position(act, est, points)
+    assert (choice.actual_at_choice, choice.actual_best, choice.distance) == (1.0, 1.0, 0.0)
+    rows = [{"n_obstacles": 1, "are": 0.1, "type1": 1, "type2": 0, "type3": 2},
+            {"n_obstacles": 1, "are": 0.3, "type1": 0, "type2": 1, "type3": 0},
+            {"n_obstacles": 2, "are": 0.2, "type1": 0, "type2": 0, "type3": 0}]
+    by_n = table_by_obstacle_count(rows)
+    assert [(t["n_obstacles"], t["count"], t["type1"], t["type3"]) for t in by_n] == [(1, 2, 1, 2), (2, 1, 0, 0)]
+    assert by_n[0]["are"] == pytest.approx(0.2) and by_n[0]["paper_are"] == 0.0276
+
+
+def test_estimator_round_trip_through_skops(tmp_path):
+    from lerobot_lang.ers.estimator import ErsEstimator, UntrustedModelError
+
+    rng = np.random.default_rng(0)
+    x = rng.uniform(0, 1.5, size=(300, 5))
+    y = np.round(np.clip(1.2 - x[:, 1], 0, 1) * 15) / 15  # ERS-like: multiples of 1/15, 0 far away
+    model = ErsEstimator(max_empty_cdgt=15, n_trees=20).fit(x, y)
+    np.testing.assert_allclose(model.bagged_mean(x), model.model.predict(x), atol=1e-6)
+    path = model.save(tmp_path / "ers.skops")
+    loaded = ErsEstimator.load(path)
+    np.testing.assert_array_equal(loaded.predict(x), model.predict(x))
+    assert loaded.n_train == 300 and len(loaded.model.estimators_) == 20
+    assert average_relevant_error(y, loaded.predict(x)) < 0.05
+    assert np.all(loaded.predict(x)[x[:, 1] > 1.3] == 0)
+    import skops.io as sio
+
+    (tmp_path / "bad.skops").write_bytes(sio.dumps({"model": fractions.Fraction(1, 3), "features": list(FEATURES)}))
+    with pytest.raises(UntrustedModelError, match="fractions.Fraction"):
+        ErsEstimator.load(tmp_path / "bad.skops")
+
+
+@pytest.fixture(scope="module")
+def generation(tmp_path_factory, table):
+    """A 3-scene generation folder on the tiny grid, its empty-scene table pre-cached."""
+    from lerobot_lang.ers.dataset import generate
+
+    root = tmp_path_factory.mktemp("ers")
+    table.save(root / "cache" / f"empty_{TINY.key()}.npz")
+    todo = generate(root / "gen", 3, 5, TINY, root / "cache", workers=1, progress=False)
+    assert todo == [0, 1, 2]
+    return root
+
+
+def test_generation_resumes_only_missing_scenes(generation):
+    from lerobot_lang.ers.dataset import GenerationMismatch, generate, label_path, load_labels
+
+    before = {lab.index: lab.cdgt for lab in load_labels(generation / "gen")}
+    label_path(generation / "gen", 1).unlink()
+    assert generate(generation / "gen", 3, 5, TINY, generation / "cache", progress=False) == [1]
+    after = load_labels(generation / "gen")
+    assert [lab.index for lab in after] == [0, 1, 2] and [lab.n_obstacles for lab in after] == [1, 2, 3]
+    np.testing.assert_array_equal(after[0].cdgt, before[0])
+    with pytest.raises(GenerationMismatch):
+        generate(generation / "gen", 3, 6, TINY, generation / "cache", progress=False)
+
+
+def test_cli_train_evaluate_plot(generation, capsys):
+    import json
+
+    from lerobot_lang.cli import main
+
+    gen, out = str(generation / "gen"), generation / "out"
+    cache = str(generation / "cache")
+    assert main(["ers", "train", "--data", gen, "--trees", "10", "--out", str(out / "m.skops")]) == 0
+    assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "m.skops"), "--out", str(out / "eval")]) == 0
+    report = json.loads((out / "eval" / "report.json").read_text())
+    assert report["summary"]["scenes"] == 3 and len(report["by_obstacles"]) == 3
+    assert main(["ers", "plot", "--data", gen, "--model", str(out / "m.skops"), "--out", str(out / "plots"),
+                 "--cache", cache, "--rrd"]) == 0
+    for name in ("ring.png", "scene_00000.png", "scene_00001.png", "scene_00002.png"):
+        assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert (out / "plots" / "ers.rrd").stat().st_size > 0
+    assert main(["ers", "train", "--data", str(generation / "nowhere"), "--out", str(out / "x.skops")]) == 2
+    assert "not an 'ers generate' folder" in capsys.readouterr().err
+    assert main(["ers", "plot", "--data", gen, "--scenes", "9", "--out", str(out / "p2")]) == 2
+
+
+@pytest.mark.parametrize("step", ["generate", "train", "evaluate", "plot"])
+def test_cli_help(step, capsys):
+    from lerobot_lang.cli import main
+
+    with pytest.raises(SystemExit) as exit_info:
+        main(["ers", step, "--help"])
+    assert exit_info.value.code == 0
+    assert "examples:" in capsys.readouterr().out
+
+
+def test_grid_points_layout():
+    points = grid_points(3, 0.5)
+    assert points.shape == (9, 2) and points[1].tolist() == [0.0, -0.5] and points[3].tolist() == [-0.5, 0.0]
