@@ -329,13 +329,17 @@ def _episode_target(library: SpriteLibrary, sim_entries, episode: int) -> int | 
     return library.index_of(*sprite_labels(object_spec_of(target)))
 
 
-def episode_streams(demo: np.ndarray, empty: np.ndarray, library: SpriteLibrary, draw: EpisodeDraw,
-                    frame_hw) -> dict[str, np.ndarray]:
-    """O_DA, O_E, O_EA, O_EAC of one episode, each (T, H, W, 3) uint8 (the target is pasted last)."""
+def episode_streams(demo: np.ndarray, empty: np.ndarray, library: SpriteLibrary, draw: EpisodeDraw, frame_hw,
+                    out: dict[str, np.ndarray] | None = None) -> dict[str, np.ndarray]:
+    """O_DA, O_E, O_EA, O_EAC of one episode, each (T, H, W, 3) uint8 (the target is pasted last),
+    written into ``out`` (stream -> array) when given."""
+    out = out or {}
     clutter = build_layer(library, draw.distractor_placements, frame_hw)
     target = build_layer(library, draw.target_placement, frame_hw)
     scene = build_layer(library, [*draw.distractor_placements, *draw.target_placement], frame_hw)
-    return {"da": composite(demo, clutter), "e": empty, "ea": composite(empty, target), "eac": composite(empty, scene)}
+    streams = {"da": composite(demo, clutter, out.get("da")), "e": composite(empty, None, out.get("e")),
+               "ea": composite(empty, target, out.get("ea")), "eac": composite(empty, scene, out.get("eac"))}
+    return streams
 
 
 def _write_streams(dataset, camera, frame_hw, library, empty, sim_entries, seed, workspace: Path):
@@ -353,10 +357,9 @@ def _write_streams(dataset, camera, frame_hw, library, empty, sim_entries, seed,
         start, stop = _episode_range(dataset, episode)
         streams = episode_streams(_camera_frames(dataset, camera, episode),
                                   _empty_frames(dataset, camera, episode, empty, sim_entries, frame_hw),
-                                  library, draw, frame_hw)
+                                  library, draw, frame_hw, out={s: arrays[s][start:stop] for s in STREAMS})
         stats = {}
         for name, frames in streams.items():
-            arrays[name][start:stop] = frames
             sampled = frames[sample_indices(len(frames))].transpose(0, 3, 1, 2)
             image_stats = get_feature_stats(sampled, axis=(0, 2, 3), keepdims=True, quantile_list=DEFAULT_QUANTILES)
             stats[stream_feature(camera, name)] = {k: v if k == "count" else np.squeeze(v / 255.0, axis=0)

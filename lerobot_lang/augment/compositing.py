@@ -147,13 +147,17 @@ def build_layer(library: SpriteLibrary, placements: list[Placement], frame_hw: t
     return Layer((int(y0), int(y1), int(x0), int(x1)), color8, alpha8)
 
 
-def composite(frames: np.ndarray, layer: Layer | None) -> np.ndarray:
-    """``layer`` over every frame of ``frames`` (T, H, W, 3) uint8, in one batched integer blend.
+def composite(frames: np.ndarray, layer: Layer | None, out: np.ndarray | None = None) -> np.ndarray:
+    """``layer`` over every frame of ``frames`` (T, H, W, 3) uint8 in one batched integer blend over
+    the layer's box, into ``out`` (a new array by default; the converter passes its output slice).
 
     ``out = (frame * (255 - a) + colour_premultiplied * 255 + 127) // 255``: exact in uint16, as the
     premultiplied colour never exceeds the alpha (so the sum stays <= 255 * 255 + 127).
     """
-    out = frames.copy()
+    if out is None:
+        out = frames.copy()
+    elif out is not frames:
+        out[...] = frames
     if layer is None:
         return out
     y0, y1, x0, x1 = layer.box

@@ -73,53 +73,70 @@ def render_empty_frames(spec: dict, states: np.ndarray, camera: str, frame_hw: t
 
 
 def render_sim_sprites(camera: str, frame_hw: tuple[int, int]) -> SpriteLibrary:
-    """The sim's cut-out library: every catalog object (bowls, cups, clutter shapes) in every grid cell."""
-    catalog = all_bowls() + all_cups() + [ObjectSpec(kind, color) for kind in CLUTTER_KINDS for color in CLUTTER_COLORS]
-    return SpriteLibrary(source=SIM_SOURCE, objects=[_render_object(spec, camera, frame_hw) for spec in catalog])
+    """The sim's cut-out library: every catalog object (bowls, cups, clutter shapes) in every grid cell.
 
-
-def _render_object(spec: ObjectSpec, camera: str, frame_hw: tuple[int, int]) -> SpriteObject:
-    """The object's 16 cut-outs, rendered at >= SUPERSAMPLE_SIDE px and area-downscaled to the frame.
-
-    Supersampling keeps thin parts (ring walls, dumbbell bars) as partial alpha in small frames.
+    One scene holds the whole catalog (so two renderers serve all objects); each object is shown
+    alone, the robot hidden, at >= SUPERSAMPLE_SIDE px, and area-downscaled to the frame, which
+    keeps thin parts (ring walls, dumbbell bars) as partial alpha in small frames.
     """
+    catalog = all_bowls() + all_cups() + [ObjectSpec(kind, color) for kind in CLUTTER_KINDS for color in CLUTTER_COLORS]
     scale = max(1, int(np.ceil(SUPERSAMPLE_SIDE / min(frame_hw))))
     render_hw = (frame_hw[0] * scale, frame_hw[1] * scale)
-    sim = TabletopSim(sc.SceneLayout([sc.PlacedObject(spec=spec, xy=np.zeros(2))]), camera_size=render_hw,
-                      cameras=_cameras(camera))
+    layout = sc.SceneLayout([sc.PlacedObject(spec=spec, xy=np.zeros(2), index=i) for i, spec in enumerate(catalog)])
+    sim = TabletopSim(layout, camera_size=render_hw, cameras=_cameras(camera))
     model, data = sim.model, sim.data
+    colors = model.geom_rgba.copy()
+    _hide(model, np.flatnonzero(model.geom_bodyid != 0))  # the robot and every object
+    _pose(model, data)  # the camera pose
+    renderer = mujoco.Renderer(model, *render_hw)
+    seg_renderer = mujoco.Renderer(model, *render_hw)
+    seg_renderer.enable_segmentation_rendering()
     try:
-        geoms = _object_geoms(sim)
-        _hide(model, np.setdiff1d(np.flatnonzero(model.geom_bodyid != 0), geoms))  # the robot
-        mujoco.mj_forward(model, data)
-        renderer = mujoco.Renderer(model, *render_hw)
-        seg_renderer = mujoco.Renderer(model, *render_hw)
-        seg_renderer.enable_segmentation_rendering()
-        free_qpos = [model.jnt_qposadr[j] for j in range(model.njnt) if model.jnt_type[j] == mujoco.mjtJoint.mjJNT_FREE]
-        start = data.qpos.copy()
-        cells, sources = {}, {}
-        for cell in range(1, NUM_CELLS + 1):
-            data.qpos[:] = start
-            for adr in free_qpos:  # the object and its balls move together
-                data.qpos[adr: adr + 2] += _cell_on_table(model, data, camera, cell, render_hw)
-            mujoco.mj_forward(model, data)
-            renderer.update_scene(data, camera)
-            seg_renderer.update_scene(data, camera)
-            rgb, seg = renderer.render(), seg_renderer.render()
-            mask = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], geoms)
-            where = f"sim render of the {spec.name} in cell {cell}"
-            if not mask.any():
-                raise SpriteError(f"{where}: the object is not visible from camera {camera!r}")
-            sprite = _downscale(crop_to_alpha(np.concatenate([rgb, mask[..., None].astype(np.uint8) * 255], axis=2)),
-                                scale)
-            check_sprite_fits(sprite, frame_hw, where)
-            cells[cell], sources[cell] = sprite, where
+        objects = []
+        for k, spec in enumerate(catalog):
+            bodies = [sim.obj_bodies[k], *sim.ball_bodies.get(k, [])]
+            geoms = np.flatnonzero(np.isin(model.geom_bodyid, bodies))
+            model.geom_rgba[geoms] = colors[geoms]
+            cells = {cell: _cut_out(sim, renderer, seg_renderer, bodies, geoms, camera, cell, render_hw, frame_hw,
+                                    f"sim render of the {spec.name} in cell {cell}")
+                     for cell in range(1, NUM_CELLS + 1)}
+            _hide(model, geoms)
+            object_name, color_name = sprite_labels(spec)
+            objects.append(SpriteObject(spec.name, object_name, color_name, cells,
+                                        {cell: f"sim:{spec.name}:{cell}" for cell in cells}))
+    finally:
         renderer.close()
         seg_renderer.close()
-    finally:
         sim.close()
-    object_name, color_name = sprite_labels(spec)
-    return SpriteObject(spec.name, object_name, color_name, cells, sources)
+    return SpriteLibrary(source=SIM_SOURCE, objects=objects)
+
+
+def _cut_out(sim, renderer, seg_renderer, bodies, geoms, camera, cell, render_hw, frame_hw, where) -> np.ndarray:
+    """Move the object (and its balls) under the centre of ``cell``, render it, cut it out by its mask."""
+    model, data = sim.model, sim.data
+    start = data.qpos.copy()
+    target = _cell_on_table(model, data, camera, cell, render_hw)
+    for joint in np.flatnonzero(np.isin(model.jnt_bodyid, bodies)):
+        adr = model.jnt_qposadr[joint]
+        data.qpos[adr: adr + 2] += target
+    _pose(model, data)
+    renderer.update_scene(data, camera)
+    seg_renderer.update_scene(data, camera)
+    rgb, seg = renderer.render(), seg_renderer.render()
+    data.qpos[:] = start
+    mask = (seg[..., 1] == int(mujoco.mjtObj.mjOBJ_GEOM)) & np.isin(seg[..., 0], geoms)
+    if not mask.any():
+        raise SpriteError(f"{where}: the object is not visible from camera {camera!r}")
+    sprite = crop_to_alpha(np.concatenate([rgb, mask[..., None].astype(np.uint8) * 255], axis=2))
+    sprite = _downscale(sprite, render_hw[0] // frame_hw[0])
+    check_sprite_fits(sprite, frame_hw, where)
+    return sprite
+
+
+def _pose(model, data) -> None:
+    """Body and camera poses only: the catalog overlaps at the origin, so no collision pass (mj_forward)."""
+    mujoco.mj_kinematics(model, data)
+    mujoco.mj_camlight(model, data)
 
 
 def _cell_on_table(model, data, camera: str, cell: int, frame_hw: tuple[int, int]) -> np.ndarray:
