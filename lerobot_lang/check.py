@@ -11,8 +11,9 @@ soon as one finding is an error). The checks, each named in its findings:
 * ``episodes``: each ``meta/episodes`` row (``length``, ``dataset_from_index``/``to_index``, its
   data file) matches the data rows; ``frame_index`` counts 0..length-1; ``timestamp`` is
   ``frame_index / fps``.
-* ``values``: no NaN/inf in any float feature; every value within the ``min``/``max`` of
-  ``meta/stats.json`` (out-of-range values mean stale or wrong statistics).
+* ``values``: no NaN/inf in any float feature; every value of the data features (not lerobot's
+  index columns) within the ``min``/``max`` of ``meta/stats.json`` (out-of-range values mean stale
+  or wrong statistics).
 * ``language``: lerobot's own validators, the ones ``lerobot-annotate`` runs before writing:
   each row through the annotation writer's row checks, each episode through ``StagingValidator``
   (style routing, camera field, interjection/speech pairs, plan refreshes), plus the writer's
@@ -32,6 +33,7 @@ parquet files; decoding seeks to 3 frames per episode and camera (a tqdm bar cou
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import tempfile
 from collections.abc import Iterator
@@ -140,6 +142,7 @@ class _DataFile:
     frame_index: np.ndarray
     timestamp: np.ndarray
     chunk_file: tuple[int, int]
+    index: np.ndarray | None = None  # the global frame index column, when present
 
 
 # ---------------------------------------------------------------- public API
@@ -266,7 +269,8 @@ def _load_data_files(root: Path, info, out: _Collector) -> list[_DataFile]:
                 break
             columns[name] = table.column(name).to_numpy()
         else:
-            files.append(_DataFile(relpath, table, chunk_file=_chunk_file(path), **columns))
+            index = table.column("index").to_numpy() if "index" in table.column_names else None
+            files.append(_DataFile(relpath, table, chunk_file=_chunk_file(path), index=index, **columns))
     if not files:
         out.add("schema", ERROR, "data", "", "no readable data parquet files")
     return files
@@ -387,8 +391,8 @@ def _check_episodes(info, meta: dict, files: list[_DataFile], out: _Collector) -
             out.add("episodes", ERROR, where, "length", f"says {length} frames, {data.relpath} has {len(rows)} rows "
                     "of this episode", episode=episode)
             continue
-        if "index" in data.table.column_names:
-            index = data.table.column("index").to_numpy()[rows]
+        if data.index is not None:
+            index = data.index[rows]
             start, stop = meta["dataset_from_index"][i], meta["dataset_to_index"][i]
             if not np.array_equal(index, np.arange(start, stop)):
                 out.add("episodes", ERROR, where, "dataset_from_index, dataset_to_index",
@@ -411,6 +415,8 @@ def _check_episodes(info, meta: dict, files: list[_DataFile], out: _Collector) -
 
 def _check_values(info, stats: dict, files: list[_DataFile], out: _Collector) -> None:
     """NaN/inf in float features, and values outside the stats' min/max."""
+    from lerobot.utils.constants import DEFAULT_FEATURES
+
     for data in files:
         for key, spec in info.features.items():
             if spec["dtype"] in ("video", "image", "language", "string") or key not in data.table.column_names:
@@ -424,7 +430,10 @@ def _check_values(info, stats: dict, files: list[_DataFile], out: _Collector) ->
                     out.add("values", ERROR, data.relpath, key, f"NaN or inf at frame {data.frame_index[row]} "
                             f"({int(bad_rows.sum())} bad rows in this file)", episode=int(data.episode_index[row]),
                             kind="nonfinite")
-            if key in stats and "min" in stats[key] and "max" in stats[key]:
+            # Not lerobot's bookkeeping columns (index, episode_index, ...): aggregate_datasets keeps
+            # their per-shard stats (episode_index max 299 in a merged 600-episode build), and no
+            # policy normalises with them.
+            if key not in DEFAULT_FEATURES and key in stats and "min" in stats[key] and "max" in stats[key]:
                 _check_range(data, key, tuple(spec["shape"]), values, stats[key], out)
 
 
@@ -575,39 +584,63 @@ def _episode_of(message: str) -> int | None:
 
 def _check_videos(root: Path, info, meta: dict, files: list[_DataFile], out: _Collector, progress: bool) -> None:
     """Decode the first, middle and last frame of every episode and camera with lerobot's pyav decoder."""
-    from lerobot.datasets.video_utils import decode_video_frames
     from tqdm import tqdm
 
     cameras = [k for k, spec in info.features.items() if spec["dtype"] == "video"]
     if not cameras:
         return
     jobs = [(i, camera) for i in range(len(meta["episode_index"])) for camera in cameras]
-    for i, camera in tqdm(jobs, desc="decoding videos", unit="video", disable=not progress, leave=False):
-        episode, length = meta["episode_index"][i], meta["length"][i]
-        columns = [f"videos/{camera}/{name}" for name in ("chunk_index", "file_index", "from_timestamp")]
-        if any(c not in meta for c in columns):
-            out.add("videos", ERROR, meta["_file"][i], f"videos/{camera}/*", "missing video location columns",
-                    episode=episode, kind="columns")
-            continue
-        chunk, file_index, from_ts = (meta[c][i] for c in columns)
-        relpath = info.video_path.format(video_key=camera, chunk_index=chunk, file_index=file_index)
-        if not (root / relpath).is_file():
-            out.add("videos", ERROR, relpath, camera, "video file missing", episode=episode, kind="missing")
-            continue
-        frames = sorted({0, length // 2, max(length - 1, 0)})
-        timestamps = [from_ts + frame / info.fps for frame in frames]
-        try:
-            decoded = decode_video_frames(root / relpath, timestamps, VIDEO_TOLERANCE_S, backend="pyav",
+    with _one_torch_thread():
+        for i, camera in tqdm(jobs, desc="decoding videos", unit="video", disable=not progress, leave=False):
+            _check_episode_video(root, info, meta, i, camera, out)
+
+
+@contextlib.contextmanager
+def _one_torch_thread() -> Iterator[None]:
+    """decode_video_frames makes tiny torch tensors; torch's thread pool made each call 5x slower here.
+
+    (2-core CPU, 94k-frame AV1 file: 0.10 s -> 0.019 s per call, mostly in ``Tensor.contiguous``.)
+    """
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+def _check_episode_video(root: Path, info, meta: dict, i: int, camera: str, out: _Collector) -> None:
+    """Decode one episode's first, middle and last frame of ``camera``."""
+    from lerobot.datasets.video_utils import decode_video_frames
+
+    episode, length = meta["episode_index"][i], meta["length"][i]
+    columns = [f"videos/{camera}/{name}" for name in ("chunk_index", "file_index", "from_timestamp")]
+    if any(c not in meta for c in columns):
+        out.add("videos", ERROR, meta["_file"][i], f"videos/{camera}/*", "missing video location columns",
+                episode=episode, kind="columns")
+        return
+    chunk, file_index, from_ts = (meta[c][i] for c in columns)
+    relpath = info.video_path.format(video_key=camera, chunk_index=chunk, file_index=file_index)
+    if not (root / relpath).is_file():
+        out.add("videos", ERROR, relpath, camera, "video file missing", episode=episode, kind="missing")
+        return
+    height, width, channels = info.features[camera]["shape"]
+    for frame in sorted({0, length // 2, max(length - 1, 0)}):
+        timestamp = from_ts + frame / info.fps
+        try:  # one call per frame: each seeks to its own keyframe (one call for all would decode the episode)
+            decoded = decode_video_frames(root / relpath, [timestamp], VIDEO_TOLERANCE_S, backend="pyav",
                                           return_uint8=True)
         except Exception as error:  # noqa: BLE001 - PyAV/FFmpeg raise many types; all mean "does not decode"
             message = str(error).splitlines()[0] if str(error) else type(error).__name__
-            out.add("videos", ERROR, relpath, camera, f"frames {frames} (t={[round(t, 4) for t in timestamps]}s) "
-                    f"do not decode: {type(error).__name__}: {message}", episode=episode, kind="decode")
-            continue
-        height, width, channels = info.features[camera]["shape"]
+            out.add("videos", ERROR, relpath, camera, f"frame {frame} (t={timestamp:.4f}s) does not decode: "
+                    f"{type(error).__name__}: {message}", episode=episode, kind="decode")
+            return
         if tuple(decoded.shape[1:]) != (channels, height, width):
             out.add("videos", ERROR, relpath, camera, f"decodes to {tuple(decoded.shape[1:])} (C, H, W), "
                     f"meta/info.json says {(channels, height, width)}", episode=episode, kind="shape")
+            return
 
 
 # ---------------------------------------------------------------- task spec

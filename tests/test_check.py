@@ -129,7 +129,7 @@ def corrupt_task_spec(root: Path) -> None:
         (corrupt_dtype, "schema", DATA_FILE, "action", "dtype is double in the parquet, meta/info.json says float32"),
         (corrupt_out_of_stats, "values", DATA_FILE, "observation.state", "value 50 (flat dimension 1) at frame 3"),
         (corrupt_episode_length, "episodes", EPISODES_META, "length", "frames, data/chunk-000/file-000.parquet has"),
-        (corrupt_video, "videos", VIDEO_FILE, "observation.images.top", "do not decode"),
+        (corrupt_video, "videos", VIDEO_FILE, "observation.images.top", "does not decode"),
         (corrupt_language_style, "language", DATA_FILE, "language_persistent", "non-persistent style 'bogus'"),
         (corrupt_task_spec, "task_spec", SIDECAR, "task", "the spec says"),
     ],
