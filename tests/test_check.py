@@ -181,3 +181,24 @@ def test_not_a_dataset_is_a_usage_error(make, tmp_path, capsys):
 def test_help_has_examples(capsys):
     code, out, _ = run_cli(["check", "--help"], capsys)
     assert code == 0 and "examples:" in out and "--json" in out
+
+
+def test_interjection_events_need_their_speech_atom(tmp_path, capsys):
+    """Event rows go through lerobot's validator too (fake episodes: a spec without a scene is only noted)."""
+    from conftest import fake_episode
+
+    from dataset_builders.sim import build_sim
+    from lerobot_lang.envs.protocols import Protocol
+
+    root = build_sim("pick", 2, 0, tmp_path / "ds", protocol=Protocol(interjection=True), episode_source=fake_episode,
+                     camera_size=(16, 16)).out
+    code, report = check_json(root, capsys)
+    assert code == 0 and any("no scene" in f["message"] for f in report["findings"] if f["severity"] == "note")
+
+    def drop_speech(column):
+        rows = column.to_pylist()
+        return pa.array([[r for r in frame if r["style"] is not None] for frame in rows])
+
+    rewrite_column(root / DATA_FILE, "language_events", drop_speech)
+    code, report = check_json(root, capsys)
+    assert code == 1 and any("has no paired speech atom" in f["message"] for f in errors_of(report, "language"))
