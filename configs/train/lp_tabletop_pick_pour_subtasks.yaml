@@ -32,9 +32,10 @@ eval:
   use_async_envs: false
 env_eval_freq: 0
 steps: 30000
-batch_size: 16
+# 64 rather than LP's 16: on the CPU a step of 64 trajectories costs about 2x one of 16 (measured), so 2x the draws per minute.
+batch_size: 64
 num_workers: 0
-save_freq: 1000
+save_freq: 250
 log_freq: 100
 seed: 1000
 output_dir: outputs/train/lp_tabletop_pick_pour_subtasks
