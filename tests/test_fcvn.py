@@ -1,0 +1,236 @@
+"""FCVN (``--policy.type=fcvn``): Fig. 7 / Fig. 8 layer sizes, the t-1 frame across select_action
+calls, conditioning, LP attention reuse, save/load, and the loop through lerobot-train / lerobot-eval."""
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import torch
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from dataset_builders.sim import build_sim
+from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
+from lerobot_lang.policies.languagepolicies import LanguagePoliciesConfig, LanguagePoliciesPolicy
+from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesModel
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+CAMERA = "observation.images.top"
+FEATURES = {
+    OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+    CAMERA: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
+}
+ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
+SCENE = torch.tensor([[21, 0.4, 0.1, 0.5, 0.2], [23, 0.4, 0.7, 0.5, 0.8], [2, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
+                     dtype=torch.float32)
+TINY = {"image_size": 32, "head_dims": [8]}
+
+
+def make_config(**overrides) -> FCVNConfig:
+    return FCVNConfig(input_features=dict(FEATURES), output_features=dict(ACTIONS), device="cpu", **overrides)
+
+
+def make_policy(dataset_meta=None, **overrides) -> FCVNPolicy:
+    torch.manual_seed(0)
+    tiny = {**TINY, "image_dims": [16, 44] if overrides.get("conditioning", "attention") == "attention" else [16]}
+    return FCVNPolicy(make_config(**{**tiny, **overrides}), dataset_meta=dataset_meta).eval()
+
+
+def observation(image: torch.Tensor, task="pick the red cup", batch=1) -> dict:
+    return {CAMERA: image.expand(batch, 3, 32, 32).clone(), OBS_STATE: torch.linspace(-0.5, 0.5, 7).expand(batch, 7).clone(),
+            OBS_OBJECTS: SCENE.expand(batch, 6, 5).clone(), "task": [task] * batch}
+
+
+def frames(n: int) -> list[torch.Tensor]:
+    generator = torch.Generator().manual_seed(1)
+    return [torch.rand(1, 3, 32, 32, generator=generator) for _ in range(n)]
+
+
+def linear_shapes(module: torch.nn.Module) -> list[tuple[int, int]]:
+    return [(m.in_features, m.out_features) for m in module.modules() if isinstance(m, torch.nn.Linear)]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def one_thread():
+    """One intra-op thread: on a shared 2-core machine torch's thread pool mostly spins (20x the CPU time)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def tiny_dataset(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("fcvn") / "pick"
+    build_sim("pick", 2, 0, out, camera_size=(32, 32))
+    return out
+
+
+def dataset_meta(root: Path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    return LeRobotDatasetMetadata(f"local/{root.name}", root=root)
+
+
+# ---------------------------------------------------------------------------------------- paper sizes
+
+
+def test_fig7_attention_variant_has_the_paper_layers():
+    policy = FCVNPolicy(make_config(conditioning="attention"))
+    model = policy.model
+    # Fig. 7: linear1..4 = 1024->512->256->128->44, linear5 = 88->32, linear = 32->7.
+    assert linear_shapes(model.image_mlp) == [(1024, 512), (512, 256), (256, 128), (128, 44)]
+    assert linear_shapes(model.head) + linear_shapes(model.out) == [(88, 32), (32, 7)]
+    assert [type(m) for m in model.head] == [torch.nn.Linear]  # h_t = linear5(.) without ReLU, as Fig. 7
+    assert isinstance(model.lp, LanguagePoliciesModel) and policy.config.attention_dim == 44
+    assert policy.config.image_size == 128 and make_config(image_size=224).image_size == 224
+    with torch.no_grad():
+        assert model.trunk(torch.rand(1, 3, 224, 224)).shape == (1, 512)  # ResNet-18's global feature
+
+
+def test_fig8_baseline1_has_the_paper_layers_with_a_64d_language_dense():
+    model = FCVNPolicy(make_config(conditioning="language")).model
+    # Fig. 8: 1024->512->300, [300 ; language] -> 128 -> 64 -> 32 -> 7; §4.4: sentence -> dense 64.
+    assert linear_shapes(model.image_mlp) == [(1024, 512), (512, 300)]
+    assert linear_shapes(model.language_dense) == [(384, 64)]  # MiniLM's 384-d words for GloVe's 300
+    assert linear_shapes(model.head) + linear_shapes(model.out) == [(364, 128), (128, 64), (64, 32), (32, 7)]
+    assert isinstance(model.head[-1], torch.nn.Linear)  # no ReLU between linear5 and the output
+    assert not hasattr(model, "lp")
+
+
+def test_attention_width_must_match_the_44d_vector():
+    with pytest.raises(ValueError, match="44"):
+        FCVNPolicy(make_config(conditioning="attention", image_dims=[16, 32]))
+
+
+# ---------------------------------------------------------------------------------------- inference
+
+
+@pytest.mark.parametrize("conditioning", ["language", "attention"])
+def test_previous_frame_is_kept_across_calls_and_reset_forgets_it(conditioning):
+    policy = make_policy(conditioning=conditioning)
+    a, b, c = frames(3)
+    with torch.no_grad():
+        feature = {name: policy.model.trunk(x) for name, x in (("a", a), ("b", b), ("c", c))}
+        condition, _ = policy._first_frame_condition(observation(a), 1)
+
+        def expected(previous, current):
+            return policy.model.act(feature[previous], feature[current], condition)
+
+    first = policy.select_action(observation(a))
+    assert torch.allclose(first, expected("a", "a"), atol=1e-6)  # step 0 pairs frame 0 with itself
+    assert torch.allclose(policy.select_action(observation(b)), expected("a", "b"), atol=1e-6)
+    assert torch.allclose(policy.select_action(observation(c)), expected("b", "c"), atol=1e-6)
+    policy.reset()
+    assert torch.allclose(policy.select_action(observation(c)), expected("c", "c"), atol=1e-6)
+
+
+@pytest.mark.parametrize("conditioning", ["language", "attention"])
+def test_only_the_sentence_changes_the_action(conditioning):
+    policy = make_policy(conditioning=conditioning)
+    image, = frames(1)
+    red = policy.select_action(observation(image, "pick the red cup", batch=2))
+    policy.reset()
+    again = policy.select_action(observation(image, "pick the red cup", batch=2))
+    policy.reset()
+    blue = policy.select_action(observation(image, "pick the blue cup", batch=2))
+    assert red.shape == (2, 7) and torch.equal(red, again) and not torch.allclose(red, blue)
+
+
+def test_attention_is_computed_once_per_episode():
+    policy = make_policy(conditioning="attention")
+    image, = frames(1)
+    policy.select_action(observation(image, "pick the red cup"))
+    first = policy.last_attention.clone()
+    moved = observation(image, "pick the blue cup")
+    moved[OBS_OBJECTS] = SCENE[[1, 0, 2, 3, 4, 5]][None]
+    policy.select_action(moved)  # later sentences and detections do not re-run the attention (§3.4)
+    assert torch.equal(policy.last_attention, first)
+    assert first.shape == (1, 6) and torch.allclose(first.sum(), torch.tensor(1.0))
+
+
+@pytest.mark.parametrize("conditioning", ["language", "attention"])
+def test_save_pretrained_round_trip(conditioning, tmp_path):
+    policy = make_policy(conditioning=conditioning)
+    policy.save_pretrained(tmp_path)
+    loaded = FCVNPolicy.from_pretrained(tmp_path)
+    assert loaded.config.conditioning == conditioning
+    for image in frames(3):
+        assert torch.equal(policy.select_action(observation(image)), loaded.select_action(observation(image)))
+
+
+def test_attention_loaded_from_a_languagepolicies_checkpoint(tmp_path):
+    torch.manual_seed(3)
+    lp_features = {k: FEATURES[k] for k in (OBS_STATE, OBS_OBJECTS)}
+    lp = LanguagePoliciesPolicy(LanguagePoliciesConfig(input_features=lp_features, output_features=dict(ACTIONS),
+                                                       device="cpu"))
+    lp.save_pretrained(tmp_path / "lp")
+    policy = make_policy(attention_checkpoint=str(tmp_path / "lp"))
+    for name, value in lp.model.state_dict().items():
+        assert torch.equal(policy.model.lp.state_dict()[name], value), name
+    assert not any(p.requires_grad for p in policy.model.lp.parameters())
+    assert all(p.requires_grad for p in policy.get_optim_params())
+    assert policy._attention_weight() == 0.0
+    trainable = make_policy(attention_checkpoint=str(tmp_path / "lp"), freeze_attention=False)
+    assert all(p.requires_grad for p in trainable.model.lp.parameters()) and trainable._attention_weight() == 1.0
+
+
+# ---------------------------------------------------------------------------------------- training
+
+
+def test_training_on_lerobot_frame_pairs(tiny_dataset):
+    from lerobot.datasets.factory import resolve_delta_timestamps
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies import make_pre_post_processors
+    from lerobot.utils.collate import lerobot_collate_fn
+
+    meta = dataset_meta(tiny_dataset)
+    policy = make_policy(meta, conditioning="attention").train()
+    assert policy.config.observation_delta_indices == [-1, 0]
+    dataset = LeRobotDataset("local/pick", root=tiny_dataset, video_backend="pyav",
+                             delta_timestamps=resolve_delta_timestamps(policy.config, meta))
+    first = dataset[0]
+    assert first[CAMERA].shape == (2, 3, 32, 32) and first[f"{CAMERA}_is_pad"].tolist() == [True, False]
+    assert torch.equal(first[CAMERA][0], first[CAMERA][1])  # lerobot repeats frame 0 as t-1, as select_action does
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    batch = pre(lerobot_collate_fn([dataset[i] for i in (0, 5, 30, 50)]))
+    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
+    losses = []
+    for _ in range(12):
+        loss, info = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+    assert set(info) == {"mse_loss", "attention_loss"} and info["attention_loss"] > 0
+    assert policy.model.lp.attention.w1.weight.grad.abs().sum() > 0  # trained jointly
+    assert losses[-1] < 0.7 * losses[0], losses
+    assert policy.forward(batch, reduction="none")[0].shape == (4,)
+
+
+# ---------------------------------------------------------------------------------------- lerobot scripts
+
+
+def run(argv: list) -> None:
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
+    assert result.returncode == 0, result.stderr[-4000:]
+
+
+def test_lerobot_train_and_eval_scripts(tiny_dataset, tmp_path):
+    run([BIN / "lerobot-train", "--config_path", "configs/train/fcvn_tabletop_pick.yaml", f"--dataset.root={tiny_dataset}",
+         "--policy.image_size=32", "--steps=2", "--save_freq=2", "--log_freq=1", "--batch_size=2",
+         f"--output_dir={tmp_path / 'train'}"])
+    checkpoint = tmp_path / "train" / "checkpoints" / "last" / "pretrained_model"
+    assert json.loads((checkpoint / "config.json").read_text())["type"] == "fcvn"
+    run([BIN / "lerobot-eval", f"--policy.path={checkpoint}", "--env.type=lang_tabletop", "--env.task=pick",
+         "--env.observation_height=32", "--env.observation_width=32", "--env.episode_length=5",
+         "--eval.n_episodes=1", "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}"])
+    overall = json.loads((tmp_path / "eval" / "eval_info.json").read_text())["overall"]
+    assert overall["n_episodes"] == 1 and 0.0 <= overall["pc_success"] <= 100.0
