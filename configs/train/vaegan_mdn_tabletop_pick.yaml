@@ -1,0 +1,41 @@
+# the "[56]" baseline (Rahmatizadeh et al. 2018): VAE-GAN latent + LSTM-MDN, task one-hot, no attention.
+# Trained with unmodified lerobot-train, evaluated with lerobot-eval --env.type=lang_tabletop (CPU):
+#   lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
+#   lerobot-train --config_path configs/train/vaegan_mdn_tabletop_pick.yaml
+#   lerobot-eval --policy.path=outputs/train/vaegan_mdn_tabletop_pick/checkpoints/last/pretrained_model \
+#     --env.type=lang_tabletop --env.task=pick --env.observation_height=64 --env.observation_width=64 \
+#     --eval.n_episodes=10 --eval.batch_size=1 [--env.clutter=2]
+# Sizes (see VaeGanMdnBaseConfig): d_z 64 as the authors, conv widths 16-32-64-64 (theirs 128-...-1024)
+# on 64x64 frames (theirs 128x128), LSTM 3x100, K = 20 Gaussians. Each training sample is a window of
+# sequence_length frames; the discriminator has its own Adam stepped inside forward().
+dataset:
+  repo_id: local/tabletop_pick_64
+  root: data/tabletop_pick_64
+  video_backend: pyav
+policy:
+  type: vaegan_mdn
+  device: cpu
+  push_to_hub: false
+  camera_key: observation.images.top
+  latent_dim: 64
+  widths: [16, 32, 64, 64]
+  sequence_length: 4
+  optimizer_lr: 0.0003
+  discriminator_lr: 0.0003
+env:
+  type: lang_tabletop
+  task: pick
+  observation_height: 64
+  observation_width: 64
+eval:
+  n_episodes: 10
+  batch_size: 1
+  use_async_envs: false
+env_eval_freq: 100000
+steps: 20000
+batch_size: 16
+num_workers: 0
+save_freq: 5000
+log_freq: 100
+seed: 1000
+output_dir: outputs/train/vaegan_mdn_tabletop_pick

@@ -1,0 +1,63 @@
+"""ASOR-EA policy (seed 001 chapter 5, explicit attention) on the shared VAE-GAN + LSTM-MDN framework."""
+
+from __future__ import annotations
+
+import torch
+import torch.nn.functional as F
+
+from lerobot_lang.policies.vaegan_mdn.framework import VaeGanMdnFramework, VisualPass, sample_and_prior
+from lerobot_lang.policies.vaegan_mdn.losses import class_loss
+from lerobot_lang.policies.vaegan_mdn.networks import TaskAttention, apply_attention
+from lerobot_lang.policies.vaegan_mdn.task_codes import N_CLASSES, N_COLOURS, N_SHAPES
+
+from .configuration_asor_ea import AsorEAConfig
+
+# Each input stream and the clean stream G must rebuild from its latent (eq 5.5, plus O_E -> O_E).
+RECONSTRUCTION_TARGETS = {"": "", "_asor_da": "", "_asor_e": "_asor_e", "_asor_ea": "_asor_ea", "_asor_eac": "_asor_ea"}
+WITHOUT_TARGET = ("_asor_e",)  # robot only: nothing to classify
+
+
+class AsorEAPolicy(VaeGanMdnFramework):
+    """p_TFA = attention(O, T); M = O (x) p_TFA; E(M) -> z; G(z) = (O', M'); motor on [z ; task]."""
+
+    config_class = AsorEAConfig
+    name = "asor_ea"
+    n_generated_images = 2
+
+    def __init__(self, config: AsorEAConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs):
+        super().__init__(config, dataset_stats, dataset_meta, **kwargs)
+        self.attention = TaskAttention(config.image_shape[0], config.attention_widths, N_CLASSES, config.attention_dim,
+                                       config.attention_grid, config.attention_threshold, N_SHAPES, N_COLOURS)
+
+    def attend(self, image: torch.Tensor, task: torch.Tensor):
+        """(p_TFA (B,1,g,g), masked frame M, (shape logits, colour logits))."""
+        attention, shape_logits, colour_logits = self.attention(image, task)
+        return attention, apply_attention(image, attention), (shape_logits, colour_logits)
+
+    def encode(self, image: torch.Tensor, task: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """E(M): the encoder sees only the masked frame, never the task (Sec. "ASOR with Explicit Attention")."""
+        return self.encoder(self.attend(image, task)[1])
+
+    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+        c = self.config
+        image = {suffix: frames[c.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
+        latents, masked, priors, adversarial, masked_pairs, l1, classification = {}, {}, [], [], [], [], []
+        for suffix, target in RECONSTRUCTION_TARGETS.items():
+            attention, masked[suffix], logits = self.attend(image[suffix], task)
+            latents[suffix], prior = sample_and_prior(*self.encoder(masked[suffix]))
+            priors.append(prior)
+            frame_out, masked_out = self.generator(latents[suffix])
+            adversarial.append((frame_out, image[target]))  # only O' goes to D
+            masked_pairs.append((masked_out, masked[suffix].detach()))  # code: no gradient into the attention
+            l1.append(attention.mean())
+            if suffix not in WITHOUT_TARGET:
+                classification.append(class_loss(logits, labels))
+        similarity = (F.mse_loss(masked[""], masked["_asor_da"]) + F.mse_loss(masked["_asor_ea"], masked["_asor_eac"]))
+        extra = {
+            "attention_l1": c.attention_l1_weight * torch.stack(l1).mean(),
+            "attention_class": c.attention_class_weight * torch.stack(classification).mean(),
+            "attention_similarity": c.attention_similarity_weight * similarity,
+        }
+        return VisualPass(motor_latents=[latents[""], latents["_asor_da"]], real_images=[image[""], image["_asor_ea"]],
+                          adversarial_pairs=adversarial, reconstruction_pairs=masked_pairs,
+                          prior=sum(priors) / len(priors), extra_losses=extra)

@@ -1,0 +1,30 @@
+"""ASOR-IA policy (seed 001 chapter 5, implicit attention) on the shared VAE-GAN + LSTM-MDN framework."""
+
+from __future__ import annotations
+
+from lerobot_lang.policies.vaegan_mdn.framework import VaeGanMdnFramework, VisualPass, sample_and_prior
+
+from .configuration_asor_ia import AsorIAConfig
+
+# Each input stream and the clean stream G must rebuild from its latent (eq 5.5).
+RECONSTRUCTION_TARGETS = {"": "", "_asor_da": "", "_asor_ea": "_asor_ea", "_asor_eac": "_asor_ea"}
+
+
+class AsorIAPolicy(VaeGanMdnFramework):
+    """E(O, T) -> z for O_D, O_DA, O_EA, O_EAC; G(z) rebuilds the clutter-free frame (eq 5.5)."""
+
+    config_class = AsorIAConfig
+    name = "asor_ia"
+    encoder_uses_task = True
+
+    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+        image = {suffix: frames[self.config.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
+        latents, priors, pairs = {}, [], []
+        for suffix, target in RECONSTRUCTION_TARGETS.items():
+            latents[suffix], prior = sample_and_prior(*self.encode(image[suffix], task))
+            priors.append(prior)
+            (reconstruction,) = self.generator(latents[suffix])
+            pairs.append((reconstruction, image[target]))
+        return VisualPass(motor_latents=[latents[""], latents["_asor_da"]],
+                          real_images=[image[""], image["_asor_ea"]],  # single-target real frames (eq 5.1)
+                          adversarial_pairs=pairs, prior=sum(priors) / len(priors))

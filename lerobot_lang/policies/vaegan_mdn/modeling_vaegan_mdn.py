@@ -1,0 +1,23 @@
+"""The "[56]" baseline policy: a plain VAE-GAN latent of the whole frame into the LSTM-MDN.
+
+Training and the two-optimiser scheme: :mod:`lerobot_lang.policies.vaegan_mdn.framework`.
+"""
+
+from __future__ import annotations
+
+from .configuration_vaegan_mdn import VaeGanMdnConfig
+from .framework import VaeGanMdnFramework, VisualPass, sample_and_prior
+
+
+class VaeGanMdnPolicy(VaeGanMdnFramework):
+    """E(x) -> z; G(z) reconstructs x (eq 4.8 with one image); the motor network gets [z ; task one-hot]."""
+
+    config_class = VaeGanMdnConfig
+    name = "vaegan_mdn"
+
+    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+        frame = frames[self.config.camera_key]
+        z, prior = sample_and_prior(*self.encode(frame, task))
+        (reconstruction,) = self.generator(z)
+        return VisualPass(motor_latents=[z], real_images=[frame], adversarial_pairs=[(reconstruction, frame)],
+                          prior=prior)

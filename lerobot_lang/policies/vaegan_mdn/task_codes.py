@@ -1,0 +1,87 @@
+"""The task as the VAE-GAN family sees it: the target object's class, as a one-hot and as labels.
+
+The four policies are conditioned on the *target object*, not on the words: the sentence is parsed
+with :func:`lerobot_lang.language.parser.parse_command` against the scene that the detection rows
+``observation.objects`` describe (``[class_id, ymin, xmin, ymax, xmax]``, class 0 = empty row), and
+the target's catalog class id (1..23) becomes
+
+* ``task_one_hot``: one-hot over the catalog's 23 classes (the "[56]" baseline's task one-hot, the
+  text input I_c of TFA (eq 4.1) and ASOR (E(O, T), eq 5.7));
+* ``object_labels``: the (shape, colour) labels that the discriminator (eqs 4.2/5.1) and ASOR-EA's
+  attention classifier (Sec. "ASOR with Explicit Attention") predict. "Shape" is the catalog's
+  kind/shape/size (4 bowl kinds + cup), "colour" one of its 5 colours.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+
+import torch
+
+from lerobot_lang.language.catalog import BOWL_COLORS, SHAPES, SIZES, all_bowls, all_cups, object_from_class_id
+from lerobot_lang.language.parser import parse_command
+
+N_CLASSES = 23
+CATALOG = all_bowls() + all_cups()
+SHAPE_NAMES = tuple(f"{size} {shape} bowl" for shape in SHAPES for size in SIZES) + ("cup",)
+COLOUR_NAMES = BOWL_COLORS
+N_SHAPES = len(SHAPE_NAMES)
+N_COLOURS = len(COLOUR_NAMES)
+
+
+@lru_cache(maxsize=8192)
+def target_class_id(sentence: str, scene_ids: tuple[int, ...]) -> int:
+    """Catalog class id of the object ``sentence`` asks for, among the detected ``scene_ids``.
+
+    A hidden object's detection row is all zeros (e.g. a cup under the gripper), so when the scene
+    cannot resolve the sentence it is resolved against the whole catalog (unique for cups, which
+    differ by colour; a bowl needs to be named unambiguously then).
+    """
+    scene = [object_from_class_id(i) for i in sorted(set(scene_ids)) if i > 0]
+    for objects in (scene, CATALOG):
+        try:
+            return objects[parse_command(sentence, objects).target_index].class_id
+        except ValueError as error:
+            problem = error
+    raise ValueError(f"cannot find the target of task {sentence!r} among detected classes "
+                     f"{[o.class_id for o in scene]} or the catalog: {problem}")
+
+
+def target_class_ids(tasks: list[str], objects: torch.Tensor) -> torch.Tensor:
+    """(B,) class ids of each sentence's target; ``objects`` is (B, ..., 5) detection rows."""
+    if len(tasks) != objects.shape[0]:
+        raise ValueError(f"got {len(tasks)} task sentences for a batch of {objects.shape[0]}")
+    ids = objects[..., 0].round().long().flatten(1).tolist()
+    return torch.tensor([target_class_id(t, tuple(row)) for t, row in zip(tasks, ids, strict=True)],
+                        device=objects.device)
+
+
+def task_one_hot(class_ids: torch.Tensor) -> torch.Tensor:
+    """(B, 23) float one-hot of class ids 1..23."""
+    return torch.nn.functional.one_hot(class_ids - 1, N_CLASSES).float()
+
+
+def object_labels(class_ids: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """(shape, colour) labels in ``[0, N_SHAPES)`` x ``[0, N_COLOURS)`` for class ids 1..23."""
+    shapes, colours = [], []
+    for class_id in class_ids.tolist():
+        obj = object_from_class_id(class_id)
+        shapes.append(SHAPE_NAMES.index(f"{obj.size} {obj.shape} bowl") if obj.kind == "bowl" else SHAPE_NAMES.index("cup"))
+        colours.append(COLOUR_NAMES.index(obj.color))
+    return torch.tensor(shapes, device=class_ids.device), torch.tensor(colours, device=class_ids.device)
+
+
+def target_box_masks(objects: torch.Tensor, class_ids: torch.Tensor, height: int, width: int) -> torch.Tensor:
+    """(B, 1, H, W) binary masks of the target's detection box (all zero if it is not detected).
+
+    TFA's teacher-masked frame m (Fig. 4.3) from the sim's segmentation: our detection rows are the
+    boxes of a segmentation render, so this is a box-level segmentation of the target.
+    """
+    rows = objects[..., 1:5].float()  # (B, N, 4) normalised [ymin, xmin, ymax, xmax]
+    is_target = (objects[..., 0].round().long() == class_ids[:, None]).float()  # (B, N)
+    ys = (torch.arange(height, device=objects.device) + 0.5) / height
+    xs = (torch.arange(width, device=objects.device) + 0.5) / width
+    inside_y = (ys[None, None, :] >= rows[..., 0:1]) & (ys[None, None, :] <= rows[..., 2:3])  # (B, N, H)
+    inside_x = (xs[None, None, :] >= rows[..., 1:2]) & (xs[None, None, :] <= rows[..., 3:4])  # (B, N, W)
+    boxes = inside_y[..., :, None].float() * inside_x[..., None, :].float()  # (B, N, H, W)
+    return (boxes * is_target[..., None, None]).amax(dim=1, keepdim=True)

@@ -1,0 +1,403 @@
+"""The VAE-GAN + LSTM-MDN family (``vaegan_mdn``, ``tfa``, ``asor_ia``, ``asor_ea``): its numerics, the
+two optimisers under one lerobot optimizer, task conditioning, attention, save/load, the name contract
+and the loop through unmodified lerobot-train / lerobot-eval (tiny models, 32x32 images)."""
+
+import json
+import math
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+import torch.nn.functional as F
+from lerobot.configs import FeatureType, PolicyFeature
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_lang.policies.asor_ea import AsorEAConfig, AsorEAPolicy
+from lerobot_lang.policies.asor_ia import AsorIAConfig, AsorIAPolicy
+from lerobot_lang.policies.tfa import TFAConfig, TFAPolicy
+from lerobot_lang.policies.vaegan_mdn import VaeGanMdnConfig, VaeGanMdnPolicy
+from lerobot_lang.policies.vaegan_mdn.losses import class_loss, mdn_mode, mdn_nll
+from lerobot_lang.policies.vaegan_mdn.networks import TaskAttention, apply_attention, threshold_attention
+from lerobot_lang.policies.vaegan_mdn.task_codes import (
+    N_CLASSES,
+    N_COLOURS,
+    N_SHAPES,
+    object_labels,
+    target_box_masks,
+    target_class_ids,
+    task_one_hot,
+)
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+CAM = "observation.images.top"
+OBJECTS = "observation.objects"
+STREAMS = ("_asor_da", "_asor_e", "_asor_ea", "_asor_eac")
+TYPES = {"vaegan_mdn": (VaeGanMdnConfig, VaeGanMdnPolicy), "tfa": (TFAConfig, TFAPolicy),
+         "asor_ia": (AsorIAConfig, AsorIAPolicy), "asor_ea": (AsorEAConfig, AsorEAPolicy)}
+FEATURES = {
+    OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
+    OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+    **{CAM + s: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)) for s in ("", *STREAMS)},
+}
+ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
+# A red cup (21) top-left, a blue cup (23) top-right, a yellow bowl (2), three empty rows.
+SCENE = torch.tensor([[21, 0.1, 0.1, 0.3, 0.3], [23, 0.1, 0.7, 0.3, 0.9], [2, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
+                     dtype=torch.float32)
+TINY = {"device": "cpu", "widths": (8, 8, 16, 16), "latent_dim": 8, "motor_hidden": 16, "mdn_components": 3,
+        "attention_grid": 8}
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_thread():
+    """Tiny nets on a shared 2-core machine: 2 torch threads spin against each other (~50x slower)."""
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def make_policy(policy_type: str, **overrides):
+    config_cls, policy_cls = TYPES[policy_type]
+    settings = {k: v for k, v in {**TINY, **overrides}.items() if k in config_cls.__dataclass_fields__}
+    torch.manual_seed(0)
+    config = config_cls(input_features=dict(FEATURES), output_features=dict(ACTIONS), **settings)
+    return policy_cls(config)
+
+
+def observation(task="pick the red cup", batch=1, seed=0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    return {CAM: torch.rand(batch, 3, 32, 32, generator=g), OBS_STATE: torch.rand(batch, 7, generator=g) * 2 - 1,
+            OBJECTS: SCENE.expand(batch, 6, 5).clone(), "task": [task] * batch}
+
+
+def training_batch(batch=2, steps=2, seed=0) -> dict:
+    g = torch.Generator().manual_seed(seed)
+    out = {CAM + s: torch.rand(batch, steps, 3, 32, 32, generator=g) for s in ("", *STREAMS)}
+    out.update({OBS_STATE: torch.rand(batch, steps, 7, generator=g), ACTION: torch.rand(batch, steps, 7, generator=g),
+                OBJECTS: SCENE.expand(batch, steps, 6, 5).clone(), f"{ACTION}_is_pad": torch.zeros(batch, steps, dtype=torch.bool),
+                "task": ["pick the red cup", "pick up the blue cup"][:batch]})
+    return out
+
+
+# ---------------------------------------------------------------------------------------- numerics
+
+
+def test_mdn_nll_matches_a_hand_computed_mixture():
+    logit_pi = torch.tensor([0.3, -0.2])
+    mu = torch.tensor([[0.0, 1.0], [2.0, -1.0]])
+    sigma = torch.tensor([0.5, 2.0])
+    y = torch.tensor([0.4, 0.2])
+    pi = np.exp([0.3, -0.2]) / np.exp([0.3, -0.2]).sum()
+
+    def gauss(x, m, s):
+        return math.exp(-((x - m) ** 2) / (2 * s * s)) / math.sqrt(2 * math.pi * s * s)
+
+    density = sum(pi[k] * gauss(0.4, mu[k, 0].item(), sigma[k].item()) * gauss(0.2, mu[k, 1].item(), sigma[k].item())
+                  for k in range(2))
+    assert mdn_nll(logit_pi, mu, sigma, y).item() == pytest.approx(-math.log(density), rel=1e-5)
+    # Inference takes the mean of the most probable component (seed-systems-facts §3.3).
+    assert torch.equal(mdn_mode(logit_pi, mu), mu[0])
+    assert torch.equal(mdn_mode(torch.tensor([[0.0, 1.0]]), mu[None]), mu[1:])
+
+
+def test_attention_threshold_zeroes_everything_at_or_below_t():
+    p = torch.tensor([[[[0.1, 0.5, 0.49], [0.51, 0.75, 1.0]]]])
+    out = threshold_attention(p, 0.5)
+    assert torch.equal(out[p <= 0.5], torch.zeros(3))
+    assert (out[p > 0.5] > 0).all() and torch.allclose(out[p > 0.5], (p[p > 0.5] - 0.5) / 0.5)
+
+
+def test_sentence_resolves_to_the_target_class_and_its_box():
+    objects = SCENE.expand(2, 6, 5)
+    ids = target_class_ids(["pick the red cup", "lift up the blue cup"], objects)
+    assert ids.tolist() == [21, 23]
+    assert task_one_hot(ids).argmax(1).tolist() == [20, 22]
+    shapes, colours = object_labels(ids)
+    assert shapes.tolist() == [N_SHAPES - 1] * 2 and colours.tolist() == [1, 3]  # cup; red, blue
+    hidden = SCENE.clone()
+    hidden[0] = 0  # the red cup under the gripper: resolved against the catalog
+    assert target_class_ids(["pick the red cup"], hidden[None]).tolist() == [21]
+    mask = target_box_masks(objects, ids, 10, 10)
+    assert mask[0, 0, 1:3, 1:3].all() and mask[0].sum() == 4 and mask[1, 0, 1:3, 7:9].all() and mask[1].sum() == 4
+    assert target_class_ids(["pour a little into the bowl"], objects[:1]).tolist() == [2]
+    with pytest.raises(ValueError, match="cannot find the target of task 'pour a little into the red bowl'"):
+        target_class_ids(["pour a little into the red bowl"], objects[:1])  # no red bowl; 4 in the catalog
+
+
+# ---------------------------------------------------------------------------------------- training
+
+
+@pytest.mark.parametrize("policy_type", [*TYPES, "tfa_learned"])
+def test_forward_steps_the_private_discriminator_and_leaves_the_rest_to_lerobot(policy_type):
+    learned = policy_type == "tfa_learned"
+    policy = make_policy("tfa" if learned else policy_type, **({"teacher": "learned"} if learned else {}))
+    policy.train()
+    optim_ids = {id(p) for p in policy.get_optim_params()}
+    assert not optim_ids & {id(p) for p in policy.discriminator.parameters()}
+    assert optim_ids | {id(p) for p in policy.discriminator.parameters()} == {id(p) for p in policy.parameters()}
+    before = [p.detach().clone() for p in policy.discriminator.parameters()]
+    loss, metrics = policy.forward(training_batch())
+    assert any(not torch.equal(b, p) for b, p in zip(before, policy.discriminator.parameters(), strict=True))
+    loss.backward()
+    assert all(p.grad is None for p in policy.discriminator.parameters())  # lerobot's clip/step never see D
+    assert policy.encoder.mu.weight.grad is not None and policy.motor.head.weight.grad is not None
+    assert policy.generator.project[0].weight.grad.abs().sum() > 0
+    assert metrics["discriminator_loss"] > 0 and np.isfinite(loss.item())
+    if learned:
+        assert "teacher_class" in metrics and policy.teacher.w_p.weight.grad is not None
+    if policy_type == "asor_ea":
+        assert {"attention_l1", "attention_class", "attention_similarity"} <= set(metrics)
+
+
+def test_tfa_generator_learns_the_box_teachers_masked_frame():
+    policy = make_policy("tfa")
+    policy.train()
+    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=3e-3)
+    batch = training_batch(batch=2, steps=1)
+    first = None
+    for _ in range(40):
+        loss, metrics = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        first = metrics["reconstruction"] if first is None else first
+    assert metrics["reconstruction"] < 0.7 * first
+
+
+# ---------------------------------------------------------------------------------------- attention
+
+RED, BLUE, GREEN = (0.9, 0.1, 0.1), (0.1, 0.2, 0.9), (0.1, 0.8, 0.1)
+CORNERS = [(2, 2), (2, 22), (22, 2), (22, 22)]
+
+
+def paint(image, corner, colour):
+    y, x = corner
+    image[:, y : y + 8, x : x + 8] = torch.tensor(colour)[:, None, None]
+
+
+def toy_streams(n: int, g: torch.Generator):
+    """O_EA (a grey "robot" bar + the target cup) and O_EAC (+ the other cup and a green square)."""
+    ea, eac, ids = torch.zeros(n, 3, 32, 32), torch.zeros(n, 3, 32, 32), []
+    for i in range(n):
+        red = bool(torch.randint(0, 2, (1,), generator=g))
+        target, other, green = (CORNERS[s] for s in torch.randperm(4, generator=g)[:3].tolist())
+        for image in (ea[i], eac[i]):
+            image[:, 14:18, 8:24] = 0.5
+            paint(image, target, RED if red else BLUE)
+        paint(eac[i], other, BLUE if red else RED)
+        paint(eac[i], green, GREEN)
+        ids.append(21 if red else 23)
+    return ea, eac, torch.tensor(ids)
+
+
+def test_trained_attention_follows_the_task_and_ignores_clutter():
+    """ASOR-EA's attention trained on its own losses (L_A = L1 + classification, and the attended-view
+    similarity of O_EA vs O_EAC) for 300 steps on a toy case: clutter leaves the attended image unchanged
+    and the map moves with the task."""
+    torch.manual_seed(0)
+    attention = TaskAttention(3, (8, 16), N_CLASSES, 16, 8, 0.5, N_SHAPES, N_COLOURS)
+    optimizer = torch.optim.Adam(attention.parameters(), lr=3e-3)
+    g = torch.Generator().manual_seed(0)
+    for _ in range(300):
+        ea, eac, ids = toy_streams(16, g)
+        task, labels = task_one_hot(ids), object_labels(ids)
+        (a_ea, *logits_ea), (a_eac, *logits_eac) = attention(ea, task), attention(eac, task)
+        m_ea, m_eac = apply_attention(ea, a_ea), apply_attention(eac, a_eac)
+        loss = (class_loss(logits_ea, labels) + class_loss(logits_eac, labels) + 2 * (a_ea.mean() + a_eac.mean())
+                + 10 * F.mse_loss(m_eac, m_ea))
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    attention.eval()
+    with torch.no_grad():
+        ea, eac, ids = toy_streams(64, torch.Generator().manual_seed(1))
+        task = task_one_hot(ids)
+        attended_change = (apply_attention(ea, attention(ea, task)[0]) - apply_attention(eac, attention(eac, task)[0]))
+        assert attended_change.abs().mean() < 0.2 * (ea - eac).abs().mean()
+        # Both cups in one frame: the red task attends the red cup more, the blue task the blue one.
+        right = 0
+        for i in range(16):
+            red_at, blue_at = (CORNERS[s] for s in torch.randperm(4, generator=g)[:2].tolist())
+            image = torch.zeros(1, 3, 32, 32)
+            image[:, :, 14:18, 8:24] = 0.5
+            paint(image[0], red_at, RED)
+            paint(image[0], blue_at, BLUE)
+            maps = {cid: attention(image, task_one_hot(torch.tensor([cid])))[0] for cid in (21, 23)}
+            assert not torch.equal(maps[21], maps[23])
+            for cid, mine, other in ((21, red_at, blue_at), (23, blue_at, red_at)):
+                masked = apply_attention(image, maps[cid])[0]
+                right += int(masked[:, mine[0] : mine[0] + 8, mine[1] : mine[1] + 8].sum()
+                             > masked[:, other[0] : other[0] + 8, other[1] : other[1] + 8].sum())
+        assert right >= 0.9 * 32
+
+
+def test_asor_ea_encoder_sees_only_the_masked_frame(monkeypatch):
+    policy = make_policy("asor_ea")
+    policy.eval()
+    left_open = torch.zeros(1, 1, 8, 8)
+    left_open[..., :3] = 1.0  # cells 0-2 of 8 (bilinear: pixels 0-9 lit, 14+ exactly 0)
+    logits = (torch.zeros(1, N_SHAPES), torch.zeros(1, N_COLOURS))
+    monkeypatch.setattr(policy.attention, "forward", lambda image, task: (left_open, *logits))
+    image, task = observation()[CAM], task_one_hot(torch.tensor([21]))
+    right_changed, left_changed = image.clone(), image.clone()
+    right_changed[..., 16:] = 1 - right_changed[..., 16:]
+    left_changed[..., :8] = 1 - left_changed[..., :8]
+    with torch.no_grad():
+        z = policy.encode(image, task)[0]
+        assert torch.equal(policy.encode(right_changed, task)[0], z)
+        assert not torch.allclose(policy.encode(left_changed, task)[0], z)
+
+
+# ---------------------------------------------------------------------------------------- inference
+
+
+@pytest.mark.parametrize("policy_type", list(TYPES))
+def test_changing_only_the_sentence_changes_the_action(policy_type):
+    policy = make_policy(policy_type)
+    policy.eval()
+    red = policy.select_action(observation("pick the red cup", batch=2))
+    policy.reset()
+    blue = policy.select_action(observation("pick the blue cup", batch=2))
+    policy.reset()
+    again = policy.select_action(observation("pick the red cup", batch=2))
+    assert red.shape == (2, 7) and not torch.allclose(red, blue) and torch.equal(red, again)
+    policy.reset()
+    assert policy.predict_action_chunk(observation()).shape == (1, 1, 7)
+
+
+def test_inference_keeps_the_target_while_it_is_hidden_and_resets_the_memory():
+    policy = make_policy("vaegan_mdn", memory_reset_every=2)
+    policy.eval()
+    obs = observation("pick the red cup")
+    first = policy.select_action(obs)
+    hidden = {**obs, OBJECTS: torch.zeros(1, 6, 5)}
+    second = policy.select_action(hidden)  # no detections at all: the episode's target is kept
+    third = policy.select_action(obs)  # memory reset at step 2: same as the first step
+    assert torch.equal(first, third) and not torch.equal(first, second)
+
+
+@pytest.mark.parametrize("policy_type", list(TYPES))
+def test_save_pretrained_round_trip_gives_identical_actions(policy_type, tmp_path):
+    policy = make_policy(policy_type)
+    policy.eval()
+    policy.save_pretrained(tmp_path)
+    loaded = TYPES[policy_type][1].from_pretrained(tmp_path)
+    assert type(loaded.config) is type(policy.config) and loaded.config.widths == policy.config.widths
+    obs = observation(batch=2)
+    for _ in range(3):
+        assert torch.equal(policy.select_action(obs), loaded.select_action(obs))
+
+
+# ---------------------------------------------------------------------------------------- contract
+
+
+@pytest.mark.parametrize("policy_type", list(TYPES))
+def test_names_plugin_and_eval_time_processors(policy_type):
+    import importlib
+
+    from lerobot.configs import PreTrainedConfig
+    from lerobot.policies import make_pre_post_processors
+    from lerobot.policies.factory import get_policy_class
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    register_third_party_plugins()
+    module = importlib.import_module(f"lerobot_lang.policies.{policy_type}")
+    config_cls, policy_cls = TYPES[policy_type]
+    assert policy_type in PreTrainedConfig.get_known_choices()
+    assert PreTrainedConfig.get_choice_class(policy_type) is config_cls and config_cls.__name__.endswith("Config")
+    assert get_policy_class(policy_type) is policy_cls and policy_cls.name == policy_type
+    assert getattr(module, f"make_{policy_type}_pre_post_processors")
+    config = make_policy(policy_type).config
+    stats = {OBS_STATE: {"min": np.full(7, -2.0), "max": np.full(7, 2.0)},
+             ACTION: {"min": np.full(7, -2.0), "max": np.full(7, 2.0)}}
+    pre, post = make_pre_post_processors(config, dataset_stats=stats)
+    eval_obs = {CAM: torch.rand(3, 32, 32), OBS_STATE: torch.ones(7), OBJECTS: SCENE, "task": "pick the red cup"}
+    out = pre(eval_obs)  # the env's keys only: no training streams needed
+    assert torch.allclose(out[OBS_STATE], torch.full((1, 7), 0.5)) and torch.equal(out[OBJECTS], SCENE)
+    assert torch.equal(out[CAM], eval_obs[CAM][None]) and out["task"] == ["pick the red cup"]
+    policy = make_policy(policy_type)
+    policy.eval()
+    assert policy.select_action(out).shape == (1, 7)  # lerobot leaves a single (6, 5) detection table unbatched
+    assert torch.allclose(post(torch.zeros(1, 7)), torch.zeros(1, 7))
+
+
+def test_asor_types_say_which_training_stream_is_missing():
+    plain = {k: v for k, v in FEATURES.items() if not k.endswith("_asor_e")}
+    AsorIAConfig(input_features=dict(plain), output_features=dict(ACTIONS), device="cpu").validate_features()
+    with pytest.raises(ValueError, match="observation.images.top_asor_e "):
+        AsorEAConfig(input_features=dict(plain), output_features=dict(ACTIONS), device="cpu").validate_features()
+
+
+# ---------------------------------------------------------------------------------------- lerobot scripts
+
+
+@pytest.fixture(scope="module")
+def asor_dataset(tmp_path_factory) -> Path:
+    """2 tiny episodes with the camera, the four ASOR streams, state, detections and pick sentences."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path_factory.mktemp("vaegan") / "asor_pick"
+    image = {"dtype": "image", "shape": (32, 32, 3), "names": ["height", "width", "channels"]}
+    features = {
+        OBS_STATE: {"dtype": "float32", "shape": (7,), "names": [f"j{i}" for i in range(7)]},
+        OBJECTS: {"dtype": "float32", "shape": (6, 5), "names": ["detection", "field"]},
+        ACTION: {"dtype": "float32", "shape": (7,), "names": [f"j{i}" for i in range(7)]},
+        **{CAM + s: image for s in ("", *STREAMS)},
+        "observation.asor_target": {"dtype": "int64", "shape": (2,), "names": ["object", "colour"]},
+    }
+    dataset = LeRobotDataset.create(repo_id="local/asor_pick", fps=20, features=features, root=root, use_videos=False)
+    rng = np.random.default_rng(0)
+    for episode, task in enumerate(["pick the red cup", "pick up the blue cup"]):
+        for t in range(8):
+            frame = {key: rng.integers(0, 256, (32, 32, 3), dtype=np.uint8) for key in (CAM + s for s in ("", *STREAMS))}
+            frame.update({OBS_STATE: np.full(7, 0.1 * t, np.float32), ACTION: np.full(7, 0.1 * (t + 1), np.float32),
+                          OBJECTS: SCENE.numpy(), "observation.asor_target": np.array([4, 1 + 2 * episode]), "task": task})
+            dataset.add_frame(frame)
+        dataset.save_episode()
+    dataset.finalize()
+    return root
+
+
+# lerobot's console scripts are ``lerobot-train = lerobot.scripts.lerobot_train:main`` and
+# ``lerobot-eval = lerobot.scripts.lerobot_eval:main``; the test calls those same entry points with
+# each command line in ONE subprocess, so lerobot, torch and MuJoCo are imported once, not 8 times
+# (~25 s each on a loaded 2-core machine).
+SCRIPTS = """
+import json, sys
+from lerobot.scripts import lerobot_eval, lerobot_train
+for script, *argv in json.loads(sys.argv[1]):
+    sys.argv = [script, *argv]
+    {"lerobot-train": lerobot_train, "lerobot-eval": lerobot_eval}[script].main()
+"""
+
+
+def test_lerobot_train_then_eval_on_lang_tabletop_for_every_type(asor_dataset, tmp_path):
+    """Each type: unmodified lerobot-train (2 steps on the ASOR-augmented dataset), then lerobot-eval of
+    its checkpoint for one 3-step episode on lang_tabletop, whose observations lack the ASOR streams."""
+    tiny = ["--policy.widths=[8,8,16,16]", "--policy.latent_dim=8", "--policy.motor_hidden=16",
+            "--policy.mdn_components=3", "--policy.sequence_length=2"]
+    commands = []
+    for policy_type in TYPES:
+        out = tmp_path / policy_type
+        grid = ["--policy.attention_grid=8"] if policy_type in ("tfa", "asor_ea") else []
+        commands.append(["lerobot-train", "--config_path", f"configs/train/{policy_type}_tabletop_pick.yaml",
+                         "--dataset.repo_id=local/asor_pick", f"--dataset.root={asor_dataset}", *tiny, *grid,
+                         "--steps=2", "--save_freq=2", "--log_freq=1", "--batch_size=2", f"--output_dir={out / 'train'}"])
+        commands.append(["lerobot-eval", f"--policy.path={out / 'train/checkpoints/last/pretrained_model'}",
+                         "--env.type=lang_tabletop", "--env.task=pick", "--env.observation_height=32",
+                         "--env.observation_width=32", "--env.episode_length=3", "--eval.n_episodes=1",
+                         "--eval.batch_size=1", f"--output_dir={out / 'eval'}"])
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    result = subprocess.run([sys.executable, "-c", SCRIPTS, json.dumps(commands)], capture_output=True, text=True,
+                            timeout=600, cwd=REPO, env=env)
+    assert result.returncode == 0, result.stderr[-4000:]
+    for policy_type in TYPES:
+        saved = json.loads((tmp_path / policy_type / "train/checkpoints/last/pretrained_model/config.json").read_text())
+        assert saved["type"] == policy_type and f"{CAM}_asor_eac" in saved["input_features"]
+        info = json.loads((tmp_path / policy_type / "eval/eval_info.json").read_text())
+        assert info["overall"]["n_episodes"] == 1
