@@ -3,7 +3,9 @@
 Makes N copies of the real LP sample pair (``../shared/fixtures/languagepolicies_sample``) with
 distinct scene ids in a temp dir, converts them with ``--workers`` 1 and 2 (each build timed end to
 end, including lerobot's import and finalisation), and projects the time for the full LP raw set
-(44,890 sub-task files, facts §1.10) from the files/s measured. Run from the repo root:
+(44,890 sub-task files, facts §1.10) from the files/s measured. The CPU seconds (this process and
+its shard workers) are printed too: on a shared machine the wall time depends on the load, so the
+2-core projection also comes from CPU time / 2. Run from the repo root:
 
     nice -n 10 .venv/bin/python benchmarks/bench_lp_converter.py --pairs 20 --workers 1 2
 """
@@ -12,6 +14,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
 import tempfile
 import time
@@ -35,6 +38,12 @@ def make_source(folder: Path, pairs: int) -> int:
     return frames
 
 
+def cpu_seconds() -> float:
+    """User + system CPU time of this process and its finished children (the shard workers)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + children.ru_utime + children.ru_stime
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--pairs", type=int, default=20, help="copies of the pick+pour pair (default 20)")
@@ -50,12 +59,14 @@ def main() -> None:
         files = 2 * args.pairs
         print(f"{files} sub-task files, {frames} frames ({src})")
         for workers in args.workers:
-            started = time.monotonic()
+            started, cpu_started = time.monotonic(), cpu_seconds()
             build_languagepolicies(src, work / f"out{workers}", workers=workers)
-            seconds = time.monotonic() - started
+            seconds, cpu = time.monotonic() - started, cpu_seconds() - cpu_started
             projected = FULL_DATASET_FILES / (files / seconds)
-            print(f"workers={workers}: {seconds:.1f} s, {files / seconds:.2f} files/s, {frames / seconds:.0f} frames/s; "
-                  f"full LP set ({FULL_DATASET_FILES} files) projected {projected / 3600:.1f} h")
+            projected_cpu = FULL_DATASET_FILES * cpu / files / 2
+            print(f"workers={workers}: {seconds:.1f} s wall, {cpu:.1f} CPU s; {files / seconds:.2f} files/s, "
+                  f"{frames / seconds:.0f} frames/s (wall); full LP set ({FULL_DATASET_FILES} files) projected "
+                  f"{projected / 3600:.1f} h at this wall rate, {projected_cpu / 3600:.1f} h from CPU time on 2 free cores")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 
