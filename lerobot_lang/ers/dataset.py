@@ -112,6 +112,7 @@ def generate(out: Path, n_scenes: int, seed: int, config: ErsConfig, cache: Path
 
     out = Path(out)
     check_generation(out, config, seed)
+    _preload_simulators()
     cache_path = Path(cache) / f"empty_{config.key()}.npz"
     if not cache_path.is_file():
         n_points = config.grid_n**2
@@ -133,6 +134,15 @@ def generate(out: Path, n_scenes: int, seed: int, config: ErsConfig, cache: Path
                 for _ in pool.imap_unordered(_label_job, [(out, seed, i) for i in todo]):
                     bar.update(1)
     return todo
+
+
+def _preload_simulators() -> None:
+    """Import mujoco, ompl and the arm's module (which imports lerobot) before forking workers,
+    so that no scene's measured brute-force time includes them."""
+    import mujoco  # noqa: F401
+    from ompl import geometric  # noqa: F401
+
+    import lerobot_lang.envs.expert  # noqa: F401
 
 
 def load_labels(out: Path) -> list[SceneLabel]:
