@@ -15,7 +15,8 @@ Per episode:
   GDrive scene file. Rows follow ``ints`` (bowls, then cups); unused rows are all 0.
 * ``task`` = ``voice`` (LP's own sentence, verbatim). One ``subtask`` row (the sentence, from frame 0)
   and a spec (:class:`~lerobot_lang.language.sentences.TaskSpec`: action pick | pour, the target's
-  index in the scene, amount "little" if ``amount`` < 150 else "all", as LP's ``voice.py``). The
+  index in the spec's ``scene`` (object dicts, as the sim's), amount "little" if ``amount`` < 150
+  else "all", as LP's ``voice.py``). The
   pick/pour pairing is in ``info``: ``scene_id``, ``phase`` and ``pair`` (the partner file, or None
   if it is missing, counted as unpaired).
 * The one image LP captured at sub-task start (320x569 BGR) is NOT a per-frame video: it is stored
@@ -286,7 +287,7 @@ def subtask_record(source: SubtaskFile):
             "observation.objects": np.repeat(detection_rows(scene)[None], length, axis=0),
         },
         task=voice,
-        spec=spec.to_dict(),
+        spec={**spec.to_dict(), "scene": [obj.to_dict() for obj in scene]},  # as the sim's specs
         subtasks=[Subtask(0, length, voice)],
         info={
             "source": source.relative,

@@ -75,6 +75,7 @@ def test_two_episodes_whose_state_action_and_task_match_the_json(built, raw):
 def test_sidecar_spec_pairing_objects_and_subtask_rows(built, raw):
     pick, pour = read_episode_entries(built)
     assert pick["spec"]["action"] == "pick" and pick["spec"]["target"]["kind"] == "cup"
+    assert [o["kind"] for o in pick["spec"]["scene"]] == ["bowl", "cup"] and pick["spec"]["target_index"] == 1
     assert pour["spec"]["action"] == "pour" and pour["spec"]["amount"] == "little"  # amount 110 < 150
     assert pick["info"]["pair"] == PAIR[1] and pour["info"]["pair"] == PAIR[0]
     assert pick["info"]["lp_target"] == {"id": 3, "type": "cup"} and pour["info"]["lp_target"] == {"id": 19, "type": "bowl"}
