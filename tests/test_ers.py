@@ -169,8 +169,16 @@ def test_cli_train_evaluate_plot(generation, capsys):
     for name in ("ring.png", "scene_00000.png", "scene_00001.png", "scene_00002.png"):
         assert (out / "plots" / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "plots" / "ers.rrd").stat().st_size > 0
+    assert main(["ers", "train", "--data", gen, "--trees", "10", "--with-empty-ers", "--cache", cache,
+                 "--out", str(out / "m6.skops")]) == 0
+    assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "m6.skops"), "--zero-below", "0",
+                 "--cache", cache, "--out", str(out / "eval6")]) == 0
+    summary = json.loads((out / "eval6" / "report.json").read_text())["summary"]
+    assert summary["features"][-1] == "ERS_empty" and summary["zero_below_steps"] == 0
+    assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "m6.skops"),
+                 "--cache", str(generation / "no_cache"), "--out", str(out / "eval7")]) == 2
     assert main(["ers", "train", "--data", str(generation / "nowhere"), "--out", str(out / "x.skops")]) == 2
-    assert "not an 'ers generate' folder" in capsys.readouterr().err
+    assert "not an 'ers generate' folder" in capsys.readouterr().err.splitlines()[-1]
     assert main(["ers", "plot", "--data", gen, "--scenes", "9", "--out", str(out / "p2")]) == 2
 
 

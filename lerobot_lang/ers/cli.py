@@ -23,7 +23,8 @@ is cached in --cache."""
 
 EPILOG_TRAIN = """examples:
   lerobot-lang ers train --data outputs/ers/train --out outputs/ers/model.skops
-  lerobot-lang ers train --data outputs/ers/train outputs/ers/more --trees 200 --out outputs/ers/model.skops"""
+  lerobot-lang ers train --data outputs/ers/train outputs/ers/more --trees 200 --out outputs/ers/model.skops
+  lerobot-lang ers train --data outputs/ers/train --with-empty-ers --out outputs/ers/model6.skops"""
 
 EPILOG_EVALUATE = """examples:
   lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval
@@ -71,7 +72,12 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--data", type=Path, nargs="+", required=True, help="generation folder(s)")
     train.add_argument("--out", type=Path, required=True, help="model file (.skops)")
     train.add_argument("--trees", type=int, default=200, help="number of trees (default 200)")
+    train.add_argument("--min-samples-leaf", type=int, default=1,
+                       help="smallest leaf of each tree (default 1: fully grown CART trees)")
     train.add_argument("--seed", type=int, default=0, help="bagging seed")
+    train.add_argument("--with-empty-ers", action="store_true",
+                       help="add a sixth feature: the cached obstacle-free ERS of the point (the seed's stored map)")
+    train.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="empty-scene table cache (for --with-empty-ers)")
     train.set_defaults(run=run_train)
 
     ev = commands.add_parser("evaluate", help="ARE per obstacle count, error types, timing, chosen position",
@@ -80,6 +86,9 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--data", type=Path, required=True, help="generation folder of test scenes")
     ev.add_argument("--model", type=Path, required=True, help="model file written by 'ers train'")
     ev.add_argument("--out", type=Path, required=True, help="output folder")
+    ev.add_argument("--zero-below", type=float, default=0.5,
+                    help="report ERS_est below this many ERS steps (1 / max CDGT) as 0; 0 = raw (default 0.5)")
+    ev.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="empty-scene table cache (models with ERS_empty)")
     ev.set_defaults(run=run_evaluate)
 
     plot = commands.add_parser("plot", help="heat maps of brute-force vs estimated ERS (PNG, optional .rrd)",
@@ -138,11 +147,23 @@ def run_generate(args) -> int:
     return 0
 
 
-def _features_and_labels(folders: list[Path]):
+def _empty_ers(config, cache: Path, names: tuple[str, ...]):
+    from lerobot_lang.ers.dataset import cached_empty_ers
+    from lerobot_lang.ers.features import EMPTY_ERS
+
+    if EMPTY_ERS not in names:
+        return None
+    empty = cached_empty_ers(config, cache)
+    if empty is None:
+        raise _usage_error(f"--cache {cache} holds no empty-scene table empty_{config.key()}.npz (needed by ERS_empty)")
+    return empty
+
+
+def _features_and_labels(folders: list[Path], names: tuple[str, ...], cache: Path):
     import numpy as np
 
     from lerobot_lang.ers.dataset import load_generation_config, load_labels
-    from lerobot_lang.ers.features import scene_features
+    from lerobot_lang.ers.features import feature_matrix
     from lerobot_lang.ers.scene import grid_points
 
     xs, ys, max_cdgt, configs = [], [], set(), set()
@@ -150,8 +171,9 @@ def _features_and_labels(folders: list[Path]):
         config, _ = load_generation_config(folder)
         configs.add((config.grid_n, config.grid_half, config.n_azimuth))
         points = grid_points(config.grid_n, config.grid_half)
+        empty = _empty_ers(config, cache, names)
         for label in load_labels(folder):
-            xs.append(scene_features(label.scene, points))
+            xs.append(feature_matrix(names, label.scene, points, empty))
             ys.append(label.ers)
             max_cdgt.add(label.max_empty_cdgt)
     if len(configs) > 1 or len(max_cdgt) > 1:
@@ -160,22 +182,26 @@ def _features_and_labels(folders: list[Path]):
 
 
 def run_train(args) -> int:
-    _check_positive(args, "trees")
+    _check_positive(args, "trees", "min_samples_leaf")
     for folder in args.data:
         _require_generation(folder)
     import time
 
-    from lerobot_lang.ers.estimator import ErsEstimator
-
-    x, y, max_cdgt, n_scenes = _features_and_labels(args.data)
-    start = time.perf_counter()
     from tqdm import tqdm
 
+    from lerobot_lang.ers.estimator import ErsEstimator
+    from lerobot_lang.ers.features import EMPTY_ERS, FEATURES
+
+    names = (*FEATURES, EMPTY_ERS) if args.with_empty_ers else FEATURES
+    x, y, max_cdgt, n_scenes = _features_and_labels(args.data, names, args.cache)
+    start = time.perf_counter()
     with tqdm(total=1, desc=f"fitting {args.trees} trees on {len(x)} samples", unit="fit") as bar:
-        estimator = ErsEstimator(max_cdgt, n_trees=args.trees, seed=args.seed, n_jobs=1).fit(x, y)
+        estimator = ErsEstimator(max_cdgt, n_trees=args.trees, seed=args.seed, n_jobs=1,
+                                 min_samples_leaf=args.min_samples_leaf, feature_names=names).fit(x, y)
         bar.update(1)
     estimator.save(args.out)
-    print(f"trained on {len(x)} samples ({n_scenes} scenes) in {time.perf_counter() - start:.1f} s -> {args.out}")
+    print(f"trained on {len(x)} samples ({n_scenes} scenes, features {', '.join(names)}) "
+          f"in {time.perf_counter() - start:.1f} s -> {args.out}")
     return 0
 
 
@@ -185,11 +211,17 @@ def run_evaluate(args) -> int:
     from lerobot_lang.ers.estimator import ErsEstimator, UntrustedModelError
     from lerobot_lang.ers.report import evaluate_folder, write_report
 
+    if args.zero_below < 0:
+        raise _usage_error(f"--zero-below must be >= 0, got {args.zero_below}")
+    from lerobot_lang.ers.dataset import load_generation_config
+
     try:
         estimator = ErsEstimator.load(args.model)
     except (UntrustedModelError, ValueError) as error:
         raise _usage_error(str(error)) from error
-    report = evaluate_folder(args.data, estimator)
+    estimator.zero_below_steps = args.zero_below
+    config, _ = load_generation_config(args.data)
+    report = evaluate_folder(args.data, estimator, _empty_ers(config, args.cache, estimator.feature_names))
     write_report(args.out, report)
     print(report["markdown"])
     print(f"-> {args.out}/report.json, {args.out}/table.md")
@@ -217,6 +249,8 @@ def run_plot(args) -> int:
         except (UntrustedModelError, ValueError) as error:
             raise _usage_error(str(error)) from error
     config, _ = load_generation_config(args.data)
+    if estimator is not None:
+        _empty_ers(config, args.cache, estimator.feature_names)  # fails early if ERS_empty is not cached
     written = write_plots(args.out, [labels[i] for i in wanted], config, estimator, args.cache, rrd=args.rrd)
     for path in written:
         print(path)

@@ -156,6 +156,15 @@ def load_labels(out: Path) -> list[SceneLabel]:
     return labels
 
 
+def cached_empty_ers(config: ErsConfig, cache: Path) -> np.ndarray | None:
+    """ERS(p, c, {}) of every grid point from the cached empty-scene table, or None if not cached."""
+    path = Path(cache) / f"empty_{config.key()}.npz"
+    if not path.is_file():
+        return None
+    table = GraspTable.load(path)
+    return table.cdgt / table.max_cdgt
+
+
 def load_generation_config(out: Path) -> tuple[ErsConfig, int]:
     meta = json.loads((Path(out) / "generation.json").read_text())
     return ErsConfig(**meta["config"]), int(meta["seed"])

@@ -3,9 +3,10 @@
 "We use the CART algorithm to create 200 regression decision trees ... [and] the bootstrap
 aggregating ("bagging") method to predict the value of the ERS": scikit-learn's BaggingRegressor
 over DecisionTreeRegressor (CART). Brute-force ERS values are multiples of 1 / max CDGT(p, {}), so
-an average of trees below half of that step is reported as 0 (our choice: it keeps the estimate
-from being a small positive number where every brute-force neighbour is 0, which would be a Type 3
-error). Saved with skops; loading accepts only the types listed in TRUSTED_TYPES.
+an average of trees below ``zero_below_steps`` (default 0.5) of that step is reported as 0 (our
+choice: it keeps the estimate from being a small positive number where every brute-force
+neighbour is 0, which would be a Type 3 error; 0 reports the raw average). Saved with skops;
+loading accepts only the types listed in TRUSTED_TYPES.
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_lang.ers.features import FEATURES
+from lerobot_lang.ers.features import FEATURE_SETS, FEATURES
 
 N_TREES = 200
 # skops refuses every type it does not know to be safe; a bagged tree model only adds sklearn's Tree.
@@ -28,18 +29,21 @@ class UntrustedModelError(ValueError):
 class ErsEstimator:
     """Bagged regression trees mapping FEATURES to ERS in [0, 1]."""
 
-    def __init__(self, max_empty_cdgt: int, n_trees: int = N_TREES, seed: int = 0, n_jobs: int = 1, model=None):
+    def __init__(self, max_empty_cdgt: int, n_trees: int = N_TREES, seed: int = 0, n_jobs: int = 1,
+                 min_samples_leaf: int = 1, feature_names: tuple[str, ...] = FEATURES, model=None):
         from sklearn.ensemble import BaggingRegressor
         from sklearn.tree import DecisionTreeRegressor
 
         self.max_empty_cdgt = int(max_empty_cdgt)
-        self.model = model or BaggingRegressor(DecisionTreeRegressor(), n_estimators=n_trees, random_state=seed,
-                                               n_jobs=n_jobs)
+        tree = DecisionTreeRegressor(min_samples_leaf=min_samples_leaf)  # 1: fully grown CART trees
+        self.model = model or BaggingRegressor(tree, n_estimators=n_trees, random_state=seed, n_jobs=n_jobs)
         self.n_train = 0
+        self.feature_names = tuple(feature_names)
+        self.zero_below_steps = 0.5
 
     @property
     def zero_below(self) -> float:
-        return 0.5 / max(1, self.max_empty_cdgt)
+        return self.zero_below_steps / max(1, self.max_empty_cdgt)
 
     def fit(self, features: np.ndarray, ers: np.ndarray) -> ErsEstimator:
         self.model.fit(np.asarray(features, dtype=np.float64), np.asarray(ers, dtype=np.float64))
@@ -69,7 +73,7 @@ class ErsEstimator:
 
         self.model.n_jobs = 1
         payload = {"model": self.model, "max_empty_cdgt": self.max_empty_cdgt, "n_train": self.n_train,
-                   "features": list(FEATURES)}
+                   "features": list(self.feature_names)}
         return atomic_write_bytes(path, sio.dumps(payload))
 
     @staticmethod
@@ -82,8 +86,9 @@ class ErsEstimator:
         if untrusted - TRUSTED_TYPES:
             raise UntrustedModelError(f"{path}: refusing untrusted types {sorted(untrusted - TRUSTED_TYPES)}")
         payload = sio.loads(data, trusted=sorted(untrusted))
-        if payload.get("features") != list(FEATURES):
-            raise ValueError(f"{path}: features {payload.get('features')} are not {list(FEATURES)}")
-        out = ErsEstimator(payload["max_empty_cdgt"], model=payload["model"])
+        names = tuple(payload.get("features") or ())
+        if names not in FEATURE_SETS:
+            raise ValueError(f"{path}: features {list(names)} are not one of {[list(f) for f in FEATURE_SETS]}")
+        out = ErsEstimator(payload["max_empty_cdgt"], feature_names=names, model=payload["model"])
         out.n_train = int(payload["n_train"])
         return out

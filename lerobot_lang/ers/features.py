@@ -10,6 +10,10 @@ All distances are in the table plane (m), to an obstacle's footprint rectangle:
   segment between them (capped at MAX_WIDTH when nothing limits it);
 * FF: the force field of eq. 3.5, sum_i Volume(o_i) / Distance(p, o_i)^2, with the distance to the
   obstacle's centre floored at FF_MIN_DISTANCE so that a point on an obstacle stays finite.
+
+Optionally a sixth column, ERS_empty: the obstacle-free ERS of the point, which the seed says is
+computed once and "the robot can store this map, and recall it" (ch. 3). Our base keeps its yaw,
+so that map is not a function of L2 alone (the arm is not symmetric about its base axis).
 """
 
 from __future__ import annotations
@@ -19,6 +23,8 @@ import numpy as np
 from lerobot_lang.ers.scene import ErsScene
 
 FEATURES = ("L1", "L2", "theta", "L3", "FF")
+EMPTY_ERS = "ERS_empty"
+FEATURE_SETS = (FEATURES, (*FEATURES, EMPTY_ERS))
 NO_OBSTACLE_DISTANCE = 3.0  # m, L1 when a scene has no obstacle
 MAX_WIDTH = 3.0  # m, L3 when nothing limits the path
 FF_MIN_DISTANCE = 0.05  # m
@@ -99,3 +105,16 @@ def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     ok = (nu > 0) & (nv > 0)
     cos = np.where(ok, np.einsum("ij,ij->i", u, v) / np.where(ok, nu * nv, 1.0), 1.0)
     return np.arccos(np.clip(cos, -1.0, 1.0))
+
+
+def feature_matrix(names: tuple[str, ...], scene: ErsScene, points: np.ndarray,
+                   empty_ers: np.ndarray | None = None) -> np.ndarray:
+    """The estimator's input: the five features, plus ERS_empty when ``names`` asks for it."""
+    if tuple(names) not in FEATURE_SETS:
+        raise ValueError(f"unknown feature set {names}")
+    five = scene_features(scene, points)
+    if EMPTY_ERS not in names:
+        return five
+    if empty_ers is None or len(empty_ers) != len(points):
+        raise ValueError("the ERS_empty feature needs the empty-scene ERS of every grid point")
+    return np.column_stack([five, empty_ers])

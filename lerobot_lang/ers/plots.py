@@ -8,7 +8,7 @@ import numpy as np
 
 from lerobot_lang.ers.cdgt import ErsConfig, GraspTable
 from lerobot_lang.ers.dataset import SceneLabel
-from lerobot_lang.ers.features import scene_features
+from lerobot_lang.ers.features import feature_matrix
 from lerobot_lang.ers.scene import CUP_HEIGHT, CUP_RADIUS, ErsScene, grid_points
 
 CMAP = "jet"
@@ -107,13 +107,16 @@ def write_plots(out: Path, labels: list[SceneLabel], config: ErsConfig, estimato
     points = grid_points(config.grid_n, config.grid_half)
     written = []
     table_path = Path(cache) / f"empty_{config.key()}.npz"
+    empty_ers = None
     if table_path.is_file():
         table = GraspTable.load(table_path)
+        empty_ers = table.cdgt / table.max_cdgt
         written.append(ring_figure(out / "ring.png", table))
         written.append(atomic_write_json(out / "ring.json", ring_profile(table.cdgt / table.max_cdgt, table.points)))
     estimates = {}
     for label in tqdm(labels, desc="plotting", unit="scene"):
-        est = None if estimator is None else estimator.predict(scene_features(label.scene, points))
+        est = None if estimator is None else estimator.predict(
+            feature_matrix(estimator.feature_names, label.scene, points, empty_ers))
         estimates[label.index] = est
         written.append(scene_figure(out / f"scene_{label.index:05d}.png", label, config, est))
     if rrd:

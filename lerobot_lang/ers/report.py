@@ -16,22 +16,23 @@ from lerobot_lang.ers.evaluate import (
     format_table,
     table_by_obstacle_count,
 )
-from lerobot_lang.ers.features import scene_features
+from lerobot_lang.ers.features import feature_matrix
 from lerobot_lang.ers.io import atomic_write_bytes, atomic_write_json
 from lerobot_lang.ers.scene import grid_points
 
 
-def estimate_scene(estimator: ErsEstimator, scene, points: np.ndarray) -> tuple[np.ndarray, float]:
+def estimate_scene(estimator: ErsEstimator, scene, points: np.ndarray,
+                   empty_ers: np.ndarray | None = None) -> tuple[np.ndarray, float]:
     """ERS_est for every grid point, and the seconds it took (features + trees), best of 3 runs."""
     best = np.inf
     for _ in range(3):
         start = time.perf_counter()
-        est = estimator.predict(scene_features(scene, points))
+        est = estimator.predict(feature_matrix(estimator.feature_names, scene, points, empty_ers))
         best = min(best, time.perf_counter() - start)
     return est, best
 
 
-def evaluate_folder(folder: Path, estimator: ErsEstimator) -> dict:
+def evaluate_folder(folder: Path, estimator: ErsEstimator, empty_ers: np.ndarray | None = None) -> dict:
     """Per-scene ARE, error types, timings and chosen positions, plus Table 3.1's aggregation."""
     from tqdm import tqdm
 
@@ -39,7 +40,7 @@ def evaluate_folder(folder: Path, estimator: ErsEstimator) -> dict:
     points = grid_points(config.grid_n, config.grid_half)
     rows = []
     for label in tqdm(load_labels(folder), desc="evaluating", unit="scene"):
-        est, seconds = estimate_scene(estimator, label.scene, points)
+        est, seconds = estimate_scene(estimator, label.scene, points, empty_ers)
         choice = chosen_position(label.ers, est, points)
         rows.append({"index": label.index, "n_obstacles": label.n_obstacles,
                      "are": average_relevant_error(label.ers, est), **error_types(label.ers, est),
@@ -57,7 +58,8 @@ def evaluate_folder(folder: Path, estimator: ErsEstimator) -> dict:
         "choice_ers_act_mean": float(np.mean([r["ers_act_at_choice"] for r in rows])),
         "best_ers_act_mean": float(np.mean([r["ers_act_best"] for r in rows])),
         "choice_distance_m_mean": float(np.mean([r["choice_distance_m"] for r in rows])),
-        "train_samples": estimator.n_train,
+        "train_samples": estimator.n_train, "features": list(estimator.feature_names),
+        "zero_below_steps": estimator.zero_below_steps,
     }
     return {"summary": summary, "by_obstacles": table, "scenes": rows, "markdown": format_table(table, rows)}
 
