@@ -60,8 +60,8 @@ def path_half_width_limits(points: np.ndarray, target: np.ndarray, polygons: np.
     u = axis / np.where(length > 0, length, 1.0)[:, None]
     normal = np.stack([-u[:, 1], u[:, 0]], axis=1)
     rel = polygons[None] - points[:, None, None]  # (k, n, m, 2)
-    along = np.einsum("knmj,kj->knm", rel, u)
-    across = np.einsum("knmj,kj->knm", rel, normal)
+    along = rel[..., 0] * u[:, None, None, 0] + rel[..., 1] * u[:, None, None, 1]
+    across = rel[..., 0] * normal[:, None, None, 0] + rel[..., 1] * normal[:, None, None, 1]
     length = length[:, None, None]
     candidates = [np.where((along >= 0) & (along <= length), across, np.nan)]
     a1, c1 = np.roll(along, -1, axis=2), np.roll(across, -1, axis=2)
