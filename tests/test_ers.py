@@ -126,6 +126,9 @@ def test_estimator_round_trip_through_skops(tmp_path):
     (tmp_path / "bad.skops").write_bytes(sio.dumps({"model": fractions.Fraction(1, 3), "features": list(FEATURES)}))
     with pytest.raises(UntrustedModelError, match="fractions.Fraction"):
         ErsEstimator.load(tmp_path / "bad.skops")
+    (tmp_path / "junk.skops").write_bytes(b"not a zip")
+    with pytest.raises(ValueError, match="not a skops model file"):
+        ErsEstimator.load(tmp_path / "junk.skops")
 
 
 @pytest.fixture(scope="module")

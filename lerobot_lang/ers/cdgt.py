@@ -27,7 +27,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from lerobot_lang.ers.scene import CUP_HEIGHT, GRID_HALF, GRID_N, ErsScene, build_model, grid_points, point_to_polygon_distance
+from lerobot_lang.ers.scene import GRID_HALF, GRID_N, ErsScene, build_model, grid_points, point_to_polygon_distance
 
 GRASP_HEIGHT = 0.06  # m, TCP height at the grasp (as the project's expert)
 PREGRASP_BACKOFF = 0.10  # m behind the grasp along the approach axis
@@ -466,5 +466,5 @@ def ers_from_cdgt(cdgt: np.ndarray, max_empty_cdgt: int) -> np.ndarray:
     return np.asarray(cdgt, dtype=np.float64) / max(1, max_empty_cdgt)
 
 
-__all__ = ["CUP_HEIGHT", "ErsConfig", "GraspTable", "SceneResult", "approach_directions", "compute_grasp_table",
+__all__ = ["ErsConfig", "GraspTable", "SceneResult", "approach_directions", "compute_grasp_table",
            "ers_from_cdgt", "scene_cdgt"]

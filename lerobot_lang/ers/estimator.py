@@ -11,6 +11,7 @@ loading accepts only the types listed in TRUSTED_TYPES.
 
 from __future__ import annotations
 
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -82,7 +83,10 @@ class ErsEstimator:
         import skops.io as sio
 
         data = Path(path).read_bytes()
-        untrusted = set(sio.get_untrusted_types(data=data))
+        try:
+            untrusted = set(sio.get_untrusted_types(data=data))
+        except (zipfile.BadZipFile, KeyError, ValueError) as error:  # what skops raises on files it did not write
+            raise ValueError(f"{path}: not a skops model file ({error})") from error
         if untrusted - TRUSTED_TYPES:
             raise UntrustedModelError(f"{path}: refusing untrusted types {sorted(untrusted - TRUSTED_TYPES)}")
         payload = sio.loads(data, trusted=sorted(untrusted))
