@@ -27,7 +27,8 @@ Per episode:
   x, y, yaw in the robot frame) is in ``info["objects"]``.
 * ``voice`` is parsed with our parser (:func:`~lerobot_lang.language.parser.parse_command`); a
   sentence it cannot read, or that names another action, target or amount than the file records,
-  is a warning (kept in ``info["warnings"]``, counted in the summary), not an error.
+  is a warning (kept in ``info["warnings"]``, counted in the summary), not an error; ``lerobot-lang
+  check`` then reports it as a warning too.
 
 ``fps`` is not in LP's code (the CoppeliaSim step time is in the GDrive scene only); ``--fps``
 defaults to 20, the control rate DESIGN.md states for LP's scene and our sim.

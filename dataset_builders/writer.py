@@ -635,7 +635,12 @@ def _process_alive(pid: int) -> bool:
 
 
 def _publish(dataset: Path, out: Path, workspace: Path, overwrite: bool) -> None:
-    """Move the finished ``dataset`` to ``out``; an old ``out`` is moved aside into ``workspace`` first."""
+    """Check the finished ``dataset`` (``lerobot-lang check``: schema, episodes, values, language
+    columns, video decoding, task specs), then move it to ``out``; an old ``out`` is moved aside
+    into ``workspace`` first. A failed check raises ``DatasetCheckFailed`` and publishes nothing."""
+    from lerobot_lang.check import check_before_publish
+
+    check_before_publish(dataset, out)
     if out.exists():
         check_output_dir(out, overwrite)  # it may have appeared while we were building
         os.rename(out, workspace / "previous")

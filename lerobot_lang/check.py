@@ -24,7 +24,11 @@ soon as one finding is an error). The checks, each named in its findings:
 * ``task_spec``: for our builders' datasets (``meta/lerobot_lang/episodes.jsonl``), the sentence,
   its paraphrases (the ``task_aug`` rows) and the interjections parse
   (``lerobot_lang.language.parser.parse_command``) to the recorded task spec; skipped with a note
-  for other datasets.
+  for other datasets. A recorded human sentence that its builder already flagged (the entry's
+  ``info["warnings"]``, e.g. an LP ``voice`` our parser reads differently) is a warning, not an error.
+
+Every builder (``dataset_builders.writer``'s last step, and ``augment``) runs this check on the
+staged dataset and publishes nothing if it fails (:func:`check_before_publish`, exit code 1).
 
 Fast on big datasets: everything but the video decoding is vectorised pyarrow/numpy over whole
 parquet files; decoding seeks to 3 frames per episode and camera (a tqdm bar counts them).
@@ -53,6 +57,22 @@ MAX_FINDINGS_PER_KIND = 20  # a broken feature is reported for its first episode
 
 class CheckInputError(ValueError):
     """The path is not a dataset at all (no directory, no meta/info.json): a usage error."""
+
+
+class DatasetCheckFailed(RuntimeError):
+    """A builder's finished dataset failed the check, so it was not published (exit code 1)."""
+
+    def __init__(self, report: CheckReport, out: Path):
+        super().__init__(f"the built dataset failed lerobot-lang check, so nothing was written to {out}:\n"
+                         + report.summary())
+        self.report = report
+
+
+def check_before_publish(dataset: Path, out: Path) -> None:
+    """Every builder's last step (``dataset_builders.writer``): check the staged ``dataset``, no progress bar."""
+    report = check_dataset(dataset, progress=False)
+    if not report.ok:
+        raise DatasetCheckFailed(report, out)
 
 
 @dataclass(frozen=True)
@@ -704,18 +724,22 @@ def _check_entry_sentences(entry: dict, task_aug: list[str] | None, out: _Collec
         out.add("task_spec", ERROR, SIDECAR_EPISODES, "spec.scene", f"malformed object: {error}", episode=episode)
         return
     expected = (spec.get("action"), spec.get("target_index"), spec.get("bowl_index"), spec.get("amount"))
+    # A recorded human sentence (e.g. LP's `voice`) that the builder already reported as read
+    # differently from the recorded target stays a warning here: the data is kept, not rejected.
+    task_severity = WARNING if (entry.get("info") or {}).get("warnings") else ERROR
     sentences = [("task", entry.get("task"))]
     sentences += [("task_aug row", text) for text in (task_aug if task_aug is not None else entry.get("task_aug", []))]
     for field_, sentence in sentences:
+        severity = task_severity
         try:
             parsed = parse_command(sentence or "", scene)
         except ValueError as error:
-            out.add("task_spec", ERROR, SIDECAR_EPISODES, field_, f"{sentence!r} does not parse: {error}",
+            out.add("task_spec", severity, SIDECAR_EPISODES, field_, f"{sentence!r} does not parse: {error}",
                     episode=episode)
             continue
         got = (parsed.action, parsed.target_index, parsed.bowl_index, parsed.amount)
         if got != expected:
-            out.add("task_spec", ERROR, SIDECAR_EPISODES, field_, f"{sentence!r} means (action, target_index, "
+            out.add("task_spec", severity, SIDECAR_EPISODES, field_, f"{sentence!r} means (action, target_index, "
                     f"bowl_index, amount) = {got}, the spec says {expected}", episode=episode)
     for interjection in entry.get("interjections", []):
         _check_interjection(interjection.get("text", ""), scene, expected, episode, out)

@@ -35,11 +35,16 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lerobot-lang`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from lerobot_lang.check import DatasetCheckFailed
+
     try:
         return args.run(args)
     except UsageError as error:
         print(f"{parser.prog}: error: {error}", file=sys.stderr)
         return USAGE_ERROR
+    except DatasetCheckFailed as error:
+        print(f"{parser.prog}: error: {error}", file=sys.stderr)
+        return 1
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -200,3 +200,29 @@ def test_bad_record_is_named(records, tmp_path):
     with pytest.raises(ValueError, match=r"episode 1 .*action is float64"):
         build(tmp_path / "ds", [records[0], record])
     assert not (tmp_path / "ds").exists()
+
+
+def test_every_build_is_checked_and_a_failed_check_publishes_nothing(records, dataset_root, tmp_path, monkeypatch):
+    import lerobot_lang.check as check
+    from lerobot_lang.check import DatasetCheckFailed, check_dataset
+
+    checked = []
+
+    def spy(root, **kwargs):
+        checked.append(Path(root))
+        return check_dataset(root, **kwargs)
+
+    monkeypatch.setattr(check, "check_dataset", spy)
+    out = build(tmp_path / "checked", records)
+    assert len(checked) == 1 and checked[0] != out and ".partial" in str(checked[0])  # the staged copy
+
+    def failing(root, **kwargs):
+        report = check_dataset(root, **kwargs)
+        report.findings.append(check.Finding("values", "error", "data/chunk-000/file-000.parquet", "action", "test"))
+        return report
+
+    monkeypatch.setattr(check, "check_dataset", failing)
+    before = data_files(dataset_root)
+    with pytest.raises(DatasetCheckFailed, match="nothing was written"):
+        build(dataset_root, records, overwrite=True)
+    assert data_files(dataset_root) == before and not leftovers(dataset_root.parent)
