@@ -181,6 +181,18 @@ def test_attention_loaded_from_a_languagepolicies_checkpoint(tmp_path):
     assert all(p.requires_grad for p in trainable.model.lp.parameters()) and trainable._attention_weight() == 1.0
 
 
+def test_backbone_weights_come_only_from_a_given_torchvision_file(tmp_path):
+    from torchvision.models import resnet18
+
+    torch.manual_seed(7)
+    net = resnet18(weights=None)
+    torch.save(net.state_dict(), tmp_path / "resnet18.pth")
+    trunk = make_policy(backbone_weights_path=str(tmp_path / "resnet18.pth")).model.trunk
+    assert torch.equal(trunk.body[0].weight, net.conv1.weight)
+    assert torch.equal(trunk.body[7][1].bn2.running_var, net.layer4[1].bn2.running_var)
+    assert not torch.equal(make_policy().model.trunk.body[0].weight, net.conv1.weight)  # default: random init
+
+
 # ---------------------------------------------------------------------------------------- training
 
 

@@ -46,21 +46,26 @@ def build_parser() -> argparse.ArgumentParser:
         prog="python -m lerobot_lang.rl.a2c", description=__doc__.split("\n\n")[0],
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--policy", type=Path, required=True, help="rvlnbert checkpoint folder (pretrained_model)")
-    parser.add_argument("--dataset", type=Path, required=True, help="LeRobot dataset root for the IL loss (built by lerobot-lang build)")
+    parser.add_argument("--dataset", type=Path, required=True,
+                        help="LeRobot dataset root for the IL loss (built by lerobot-lang build)")
     parser.add_argument("--out", type=Path, required=True, help="output folder (must not exist unless --overwrite)")
     parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
-    parser.add_argument("--task", default="pick", choices=("pick", "pour", "pick_pour", "push"), help="env task (default pick)")
+    parser.add_argument("--task", default="pick", choices=("pick", "pour", "pick_pour", "push"),
+                        help="env task (default pick)")
     parser.add_argument("--updates", type=int, default=20, help="optimizer updates (default 20)")
     parser.add_argument("--episodes-per-update", type=int, default=2, help="rollouts per update (default 2)")
     parser.add_argument("--max-steps", type=int, default=80, help="time limit of a rollout in steps (default 80)")
-    parser.add_argument("--eval-episodes", type=int, default=4, help="greedy episodes before and after (default 4; 0 skips)")
-    parser.add_argument("--camera-size", type=parse_camera_size, default=(64, 64), help="HxW of the env camera (default 64x64)")
+    parser.add_argument("--eval-episodes", type=int, default=4,
+                        help="greedy episodes before and after (default 4; 0 skips)")
+    parser.add_argument("--camera-size", type=parse_camera_size, default=(64, 64),
+                        help="HxW of the env camera (default 64x64)")
     parser.add_argument("--lr", type=float, default=1e-4, help="AdamW learning rate (default 1e-4)")
     parser.add_argument("--gamma", type=float, default=0.9, help="discount (VLN-BERT 0.9)")
     parser.add_argument("--entropy-coef", type=float, default=0.01, help="entropy bonus (VLN-BERT 0.01)")
     parser.add_argument("--il-weight", type=float, default=0.2, help="weight of the IL loss (VLN-BERT mlWeight 0.2)")
     parser.add_argument("--il-batch-size", type=int, default=4, help="dataset windows per IL loss (default 4)")
-    parser.add_argument("--init-log-std", type=float, default=-2.0, help="initial log std of the Gaussian actions (normalised units)")
+    parser.add_argument("--init-log-std", type=float, default=-2.0,
+                        help="initial log std of the Gaussian actions (normalised units)")
     parser.add_argument("--seed", type=int, default=0, help="seed of torch and of the rollout scenes")
     return parser
 
@@ -104,7 +109,8 @@ def run(args: argparse.Namespace) -> int:
     tmp.mkdir(parents=True)
     with (tmp / "log.jsonl").open("w") as log:
         for update in tqdm(range(args.updates), desc="A2C updates"):
-            row = trainer.update([args.seed + update * args.episodes_per_update + k for k in range(args.episodes_per_update)])
+            first = args.seed + update * args.episodes_per_update
+            row = trainer.update(list(range(first, first + args.episodes_per_update)))
             log.write(json.dumps({"update": update, **row}) + "\n")
     summary["after"] = trainer.evaluate(args.eval_episodes)
     trainer.save(tmp)

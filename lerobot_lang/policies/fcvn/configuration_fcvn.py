@@ -126,7 +126,8 @@ class FCVNConfig(PreTrainedConfig):
         if self.conditioning == "attention":
             for key in (OBS_STATE, OBS_OBJECTS):
                 if key not in self.input_features:
-                    raise ValueError(f"conditioning='attention' needs the input {key!r}, got {sorted(self.input_features)}")
+                    raise ValueError(f"conditioning='attention' needs the input {key!r}, "
+                                     f"got {sorted(self.input_features)}")
             if self.image_widths[-1] != self.attention_dim:
                 raise ValueError(f"the last image width ({self.image_widths[-1]}) must equal the attention "
                                  f"vector's {self.attention_dim} (Fig. 7 concatenates 44 with 44)")

@@ -41,27 +41,30 @@ FIRST_FRAME_CACHE_T = 2  # the episode cache is only read at frame 0: keep 2 ste
 
 
 class ResNetTrunk(nn.Module):
-    """torchvision ResNet-18 without its classifier: (N, 3, H, W) in [0, 1] -> (N, 512)."""
+    """torchvision ResNet-18 without its classifier (Fig. 7: ``children()[:-1]``): (N, 3, H, W) in [0, 1] -> (N, 512)."""
 
     def __init__(self, image_size: int):
         super().__init__()
-        net = resnet18(weights=None)
-        self.body = nn.Sequential(*list(net.children())[:-1])
+        self.body = _without_classifier(resnet18(weights=None))
         self.image_size = image_size
         self.register_buffer("mean", torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1), persistent=False)
         self.register_buffer("std", torch.tensor(IMAGENET_STD).view(1, 3, 1, 1), persistent=False)
 
     def load_torchvision_weights(self, path: str) -> None:
-        """A torchvision ``resnet18`` state dict (its ``fc.*`` classifier is dropped)."""
-        state = torch.load(path, map_location="cpu", weights_only=True)
-        named = dict(zip([n for n, _ in resnet18().named_children()][:-1], range(9), strict=True))
-        body = {f"{named[k.split('.')[0]]}.{k.split('.', 1)[1]}": v for k, v in state.items() if not k.startswith("fc.")}
-        self.body.load_state_dict(body)
+        """A torchvision ``resnet18`` state dict, e.g. ImageNet's (its ``fc`` classifier is dropped)."""
+        net = resnet18(weights=None)
+        net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+        self.body.load_state_dict(_without_classifier(net).state_dict())
 
     def forward(self, images: Tensor) -> Tensor:
-        if images.shape[-2:] != (self.image_size, self.image_size):
-            images = F.interpolate(images, size=(self.image_size, self.image_size), mode="bilinear", align_corners=False)
+        side = self.image_size
+        if images.shape[-2:] != (side, side):
+            images = F.interpolate(images, size=(side, side), mode="bilinear", align_corners=False)
         return self.body((images - self.mean) / self.std).flatten(1)
+
+
+def _without_classifier(net: nn.Module) -> nn.Sequential:
+    return nn.Sequential(*list(net.children())[:-1])
 
 
 def dense_stack(widths: list[int], relu_last: bool) -> nn.Sequential:
@@ -169,7 +172,8 @@ class FCVNPolicy(PreTrainedPolicy):
         if c.conditioning == "attention" and c.attention_checkpoint:
             from lerobot_lang.policies.languagepolicies import LanguagePoliciesPolicy
 
-            self.model.lp.load_state_dict(LanguagePoliciesPolicy.from_pretrained(c.attention_checkpoint).model.state_dict())
+            trained = LanguagePoliciesPolicy.from_pretrained(c.attention_checkpoint)
+            self.model.lp.load_state_dict(trained.model.state_dict())
             self.model.lp.requires_grad_(not c.freeze_attention)
 
     def _episode_cache(self, dataset_stats: dict | None, dataset_meta) -> EpisodeCache | None:

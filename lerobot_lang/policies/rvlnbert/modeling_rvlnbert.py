@@ -165,8 +165,9 @@ class PatchTokens(nn.Module):
         self.norm = nn.LayerNorm(d_model)
 
     def forward(self, images: Tensor) -> Tensor:
-        if images.shape[-2:] != (self.image_size, self.image_size):
-            images = F.interpolate(images, size=(self.image_size, self.image_size), mode="bilinear", align_corners=False)
+        side = self.image_size
+        if images.shape[-2:] != (side, side):
+            images = F.interpolate(images, size=(side, side), mode="bilinear", align_corners=False)
         patches = self.conv(images).flatten(2).transpose(1, 2)
         return self.norm(self.project(patches) + self.position)
 
