@@ -9,6 +9,8 @@ change when clutter is added). Streams: O_D and O_DA (demo, motor loss), O_E (ro
 target: only its reconstruction and the L1 term), O_EA and O_EAC; eq 5.5's targets as ASOR-IA's
 plus O_E -> O_E. Training data: an ASOR-augmented dataset (``<cam>_asor_da``, ``<cam>_asor_e``,
 ``<cam>_asor_ea``, ``<cam>_asor_eac``); inference needs only the camera.
+The dataset's ``observation.asor_target`` is not read: the shape/colour labels come from the parsed
+task (``task_codes``), the same target.
 """
 
 from __future__ import annotations

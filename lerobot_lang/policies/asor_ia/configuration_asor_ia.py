@@ -9,6 +9,8 @@ loss is on the demo streams O_D and O_DA (the code's ½(MDN(z_dem) + MDN(z_dem_m
 Training data: an ASOR-augmented dataset (``lerobot-lang augment asor``) with, for the camera
 ``camera_key`` = ``observation.images.<cam>``: ``<cam>_asor_da`` (O_DA), ``<cam>_asor_ea`` (O_EA)
 and ``<cam>_asor_eac`` (O_EAC). Inference needs only the camera itself.
+The dataset's ``observation.asor_target`` is not read: the shape/colour labels come from the parsed
+task (``task_codes``), the same target.
 """
 
 from __future__ import annotations

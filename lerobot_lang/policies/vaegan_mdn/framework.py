@@ -261,7 +261,10 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     def select_action(self, batch: dict, **kwargs) -> torch.Tensor:
         return self.predict_action_chunk(batch)[:, 0]
 
-    def forward(self, batch: dict) -> tuple[torch.Tensor, dict]:
+    def forward(self, batch: dict, reduction: str = "mean") -> tuple[torch.Tensor, dict]:
+        if reduction != "mean":
+            raise NotImplementedError(f"{self.name} has batch-level GAN losses: no per-sample loss for "
+                                      "--sample_weighting (reduction='none')")
         class_ids, task = self._task(batch)
         steps = self._sequence_length(batch)
         frame_task = task.repeat_interleave(steps, 0)
