@@ -50,9 +50,8 @@ def eval_command(policy: Path, protocol: str, task: str, episodes: int, batch_si
 
 
 def subtask_command_args(policy: Path) -> list[str]:
-    """LP's two commands in turn; a one-shot LP then starts a new run at the second (LP's Seq evaluation)."""
-    config = json.loads((policy / "config.json").read_text())
-    lp = config.get("type") == "languagepolicies" and not config.get("adaptive", False)
+    """LP's two commands in turn; an LP policy then starts a new run at the second (LP's Seq evaluation)."""
+    lp = json.loads((policy / "config.json").read_text()).get("type") == "languagepolicies"
     return ["--env.subtask_commands=true", *(["--policy.restart_on_new_command=true"] if lp else [])]
 
 

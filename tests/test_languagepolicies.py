@@ -222,8 +222,9 @@ def test_adaptive_model_re_perceives_one_shot_keeps_its_first_context(adaptive, 
         assert torch.equal(changed_task, unchanged_task) and torch.equal(changed_scene, unchanged_scene)
 
 
-def test_one_shot_restarts_on_a_new_command_for_that_element_only():
-    policy, fresh = make_policy(restart_on_new_command=True), make_policy()
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_a_new_command_restarts_that_element_only(adaptive):
+    policy, fresh = make_policy(restart_on_new_command=True, adaptive=adaptive), make_policy(adaptive=adaptive)
     two = lambda first, second, state: {**observation(first, state=state, batch=2), "task": [first, second]}
     for step in range(5):
         act(policy, two("pick the red cup", "pick the red cup", torch.full((7,), 0.1 * step)))

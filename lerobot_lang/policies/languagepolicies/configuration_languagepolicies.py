@@ -128,11 +128,12 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     training then uses per-frame detections and the interjection's sentence from its frame on.
     False: LP's one-shot perception at the first step."""
     restart_on_new_command: bool = False
-    """One-shot model: when a batch element's ``task`` changes (LP's next sub-task command, e.g. the
-    pour after the pick), start a new LP run for it from the current state: new start joints,
-    sentence, perception and phase, as LP's evaluator runs each command. False: the first command
-    holds for the whole episode (LP's one-shot model as trained on whole episodes). ``lerobot-lang
-    bench --subtask-commands`` switches it on. (The adaptive model re-encodes and carries on.)"""
+    """When a batch element's ``task`` changes (LP's next sub-task command, e.g. the pour after the
+    pick), start a new LP run for it from the current state: new start joints, sentence,
+    perception and phase, as LP's evaluator runs each command (the adaptive model then goes on
+    perceiving every step). False: a one-shot model keeps its first command for the whole episode
+    (LP's one-shot model), an adaptive one re-encodes the new command and carries on (seed 002's
+    counter-orders). ``lerobot-lang bench --subtask-commands`` switches it on."""
 
     # Training preset (LP: Adam 1e-4, batch 16, no gradient clipping, §1.3).
     optimizer_lr: float = 1e-4

@@ -232,10 +232,11 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         tasks = _batch_tasks(batch, state.shape[0])
         if self._h is None:
             self._begin_episode(state, objects, tasks)
-        elif self.config.adaptive:
-            self._update_perception(objects, tasks)
-        elif self.config.restart_on_new_command and tasks != self._tasks:
-            self._restart_changed(state, objects, tasks)
+        else:
+            if self.config.restart_on_new_command and tasks != self._tasks:
+                self._restart_changed(state, objects, tasks)
+            if self.config.adaptive:
+                self._update_perception(objects, tasks)
         self._h = self.model.cell(state, self._h)
         action, phase, spread = self._mc_step(self._context, self._h)
         action = torch.where(self._stopped[:, None], self._held, action)
@@ -254,7 +255,7 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         self._held = torch.zeros_like(state)
 
     def _restart_changed(self, state: Tensor, objects: Tensor, tasks: list[str]) -> None:
-        """One-shot model, new command for some elements: LP's reset for just those, from this step."""
+        """A new command for some elements: LP's reset for just those, from this step."""
         changed = torch.tensor([old != new for old, new in zip(self._tasks, tasks, strict=True)])
         idx = changed.nonzero().flatten().tolist()
         language = self.model.encode([tasks[i] for i in idx])
