@@ -50,7 +50,7 @@ def main(argv: list[str] | None = None) -> int:
 def build_parser() -> argparse.ArgumentParser:
     parser = OneLineErrorParser(
         prog="lerobot-lang",
-        description="Language-conditioned imitation learning for LeRobot: dataset builders and tools.",
+        description="Language-conditioned imitation learning for LeRobot: datasets, augmentation, checks, benchmarks, rerun, ERS.",
         epilog="Run 'lerobot-lang COMMAND --help' for a command's options.",
     )
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
@@ -252,7 +252,7 @@ A few hundred CPU steps only show the loop closing: do not expect successes from
 def add_demo(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "demo",
-        help="build a small sim dataset and a rerun .rrd of its first episode",
+        help="build a small sim dataset, train + evaluate LanguagePolicies briefly, write a rerun .rrd",
         description="Build a small scripted-expert dataset (lerobot-lang build sim) into DIR/dataset, write a\n"
         "rerun .rrd of episode 0 into DIR (lerobot-lang viz), and print where they are and how to open them.",
         epilog=DEMO_EXAMPLES,
