@@ -208,7 +208,7 @@ def test_a2c_fine_tunes_and_writes_a_loadable_checkpoint(trained, tiny_dataset, 
                      "--camera-size", "32x32", "--il-batch-size", "2"])
     assert code == 0 and not out.with_name("a2c.tmp").exists()
     row = json.loads((out / "log.jsonl").read_text().splitlines()[0])
-    assert set(row) == {"update", "rl_loss", "il_loss", "return", "success"}
+    assert set(row) == {"update", "rl_loss", "il_loss", "return", "success", "steps"}
     before = RVLNBertPolicy.from_pretrained(trained).model.state_dict()
     after = RVLNBertPolicy.from_pretrained(out / "pretrained_model").model.state_dict()
     assert any(not torch.equal(before[k], after[k]) for k in before)  # one update moved the weights

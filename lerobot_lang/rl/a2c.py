@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
                         help="greedy episodes before and after (default 4; 0 skips)")
     parser.add_argument("--camera-size", type=parse_camera_size, default=(64, 64),
                         help="HxW of the env camera (default 64x64)")
-    parser.add_argument("--lr", type=float, default=1e-4, help="AdamW learning rate (default 1e-4)")
+    parser.add_argument("--lr", type=float, default=1e-5, help="AdamW learning rate (VLN-BERT 1e-5)")
     parser.add_argument("--gamma", type=float, default=0.9, help="discount (VLN-BERT 0.9)")
     parser.add_argument("--entropy-coef", type=float, default=0.01, help="entropy bonus (VLN-BERT 0.01)")
     parser.add_argument("--il-weight", type=float, default=0.2, help="weight of the IL loss (VLN-BERT mlWeight 0.2)")
@@ -219,7 +219,8 @@ class A2CTrainer:
         self.optimizer.step()
         return {"rl_loss": rl_loss.item(), "il_loss": il_loss.item(),
                 "return": sum(sum(e["rewards"]) for e in episodes) / len(episodes),
-                "success": sum(e["success"] for e in episodes) / len(episodes)}
+                "success": sum(e["success"] for e in episodes) / len(episodes),
+                "steps": sum(len(e["rewards"]) for e in episodes) / len(episodes)}
 
     def evaluate(self, n_episodes: int) -> dict:
         """Greedy (mean-action) episodes on fixed seeds: success rate, mean shaped return, final nDTW."""
@@ -232,7 +233,8 @@ class A2CTrainer:
             episodes = [self.rollout(EVAL_SEED_OFFSET + k, greedy=True) for k in range(n_episodes)]
         return {"episodes": n_episodes, "success_rate": sum(e["success"] for e in episodes) / n_episodes,
                 "mean_return": sum(sum(e["rewards"]) for e in episodes) / n_episodes,
-                "mean_final_ndtw": sum(e["ndtw"] for e in episodes) / n_episodes}
+                "mean_final_ndtw": sum(e["ndtw"] for e in episodes) / n_episodes,
+                "mean_steps": sum(len(e["rewards"]) for e in episodes) / n_episodes}
 
     def save(self, folder: Path) -> None:
         import torch
