@@ -28,9 +28,9 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS, LanguagePoliciesConfig
 from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache
 from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesModel
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import _batch_tasks as batch_tasks
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import batch_tasks
 from lerobot_lang.policies.languagepolicies.processor_languagepolicies import lp_minmax_stats
-from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary
+from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, token_ids
 
 from .configuration_fcvn import FCVNConfig
 
@@ -91,11 +91,7 @@ class AveragedWordEmbedding(nn.Module):
         return self.embedding.table.shape[1]
 
     def forward(self, sentences: list[str]) -> Tensor:
-        ids = torch.zeros(len(sentences), self.max_tokens, dtype=torch.long)
-        for row, sentence in enumerate(sentences):
-            tokens = self.vocabulary.ids(sentence)[: self.max_tokens]
-            ids[row, : len(tokens)] = torch.tensor(tokens, dtype=torch.long)
-        ids = ids.to(self.embedding.table.device)
+        ids = token_ids(self.vocabulary, sentences, self.max_tokens).to(self.embedding.table.device)
         valid = (ids != PAD_ID).unsqueeze(-1).float()
         return (self.embedding(ids) * valid).sum(1) / valid.sum(1).clamp(min=1.0)
 

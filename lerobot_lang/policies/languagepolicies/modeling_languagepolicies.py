@@ -229,7 +229,7 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         self.eval()
         state = batch[OBS_STATE]
         objects = batch[OBS_OBJECTS].reshape(state.shape[0], -1, 5)  # the batch step leaves 2-D features unbatched
-        tasks = _batch_tasks(batch, state.shape[0])
+        tasks = batch_tasks(batch, state.shape[0])
         if self._h is None:
             self._begin_episode(state, objects, tasks)
         else:
@@ -357,7 +357,7 @@ def mc_step_loop(policy: LanguagePoliciesPolicy, context: Tensor, h: Tensor) -> 
     return actions.mean(0), phases.mean(0), actions.std(0, correction=0)
 
 
-def _batch_tasks(batch: dict, batch_size: int) -> list[str]:
+def batch_tasks(batch: dict, batch_size: int) -> list[str]:
     """The batch's sentences (lerobot passes ``task`` as a list of strings)."""
     task = batch.get("task")
     if task is None:

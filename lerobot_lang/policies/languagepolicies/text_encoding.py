@@ -113,11 +113,7 @@ class LanguageEncoder(nn.Module):
 
     def token_ids(self, sentences: list[str]) -> Tensor:
         """(N, max_tokens) ids, truncated / padded with 0 (LP pads to 15)."""
-        ids = torch.zeros(len(sentences), self.max_tokens, dtype=torch.long)
-        for row, sentence in enumerate(sentences):
-            tokens = self.vocabulary.ids(sentence)[: self.max_tokens]
-            ids[row, : len(tokens)] = torch.tensor(tokens, dtype=torch.long)
-        return ids
+        return token_ids(self.vocabulary, sentences, self.max_tokens)
 
     def forward(self, ids: Tensor) -> Tensor:
         valid = ids != PAD_ID
@@ -159,3 +155,12 @@ def _read_glove(path: str, max_words: int) -> tuple[dict[str, int], Tensor]:
         raise ValueError(f"GloVe file {path} has no vectors")
     rows[0] = np.zeros_like(rows[1])
     return index, torch.from_numpy(np.stack(rows))
+
+
+def token_ids(vocabulary, sentences: list[str], max_tokens: int) -> Tensor:
+    """(N, max_tokens) ids of ``sentences`` under ``vocabulary``, truncated / padded with ``PAD_ID`` (0)."""
+    ids = torch.zeros(len(sentences), max_tokens, dtype=torch.long)
+    for row, sentence in enumerate(sentences):
+        tokens = vocabulary.ids(sentence)[:max_tokens]
+        ids[row, : len(tokens)] = torch.tensor(tokens, dtype=torch.long)
+    return ids

@@ -32,9 +32,9 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
 from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import _batch_tasks as batch_tasks
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import batch_tasks
 from lerobot_lang.policies.languagepolicies.processor_languagepolicies import lp_minmax_stats
-from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary
+from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, token_ids
 
 from .configuration_rvlnbert import N_CLASS_IDS, RVLNBertConfig
 
@@ -114,11 +114,7 @@ class InstructionEncoder(nn.Module):
         self.transformer = nn.TransformerEncoder(layer, config.n_language_layers, enable_nested_tensor=False)
 
     def token_ids(self, sentences: list[str]) -> Tensor:
-        ids = torch.zeros(len(sentences), self.max_tokens, dtype=torch.long)
-        for row, sentence in enumerate(sentences):
-            tokens = self.vocabulary.ids(sentence)[: self.max_tokens]
-            ids[row, : len(tokens)] = torch.tensor(tokens, dtype=torch.long)
-        return ids.to(self.embedding.table.device)
+        return token_ids(self.vocabulary, sentences, self.max_tokens).to(self.embedding.table.device)
 
     def forward(self, sentences: list[str]) -> Language:
         ids = self.token_ids(sentences)
