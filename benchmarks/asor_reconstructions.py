@@ -86,7 +86,8 @@ def load_policy(checkpoint: Path):
 def pick_frames(dataset, count: int, seed: int) -> list[int]:
     """``count`` global frame indices, one per drawn episode, 20-60 % into the episode (target on the table)."""
     episodes = np.asarray(dataset.hf_dataset["episode_index"])
-    chosen = np.random.default_rng(seed).choice(np.unique(episodes), size=count, replace=count > len(np.unique(episodes)))
+    unique = np.unique(episodes)
+    chosen = np.random.default_rng(seed).choice(unique, size=count, replace=count > len(unique))
     rng = np.random.default_rng(seed + 1)
     indices = []
     for episode in chosen:
@@ -207,7 +208,8 @@ def main(argv: list[str] | None = None) -> int:
                   path)
         errors = reconstruction_errors(policy, dataset, eval_indices)
         print(f"{policy.name}: wrote {path} ({path.stat().st_size // 1024} KB); MSE of G(mu_z) vs clean O_D over "
-              f"{len(eval_indices)} frames: clean input {errors['clean']:.5f}, cluttered input {errors['cluttered']:.5f}; "
+              f"{len(eval_indices)} frames: clean input {errors['clean']:.5f}, "
+              f"cluttered input {errors['cluttered']:.5f}; "
               f"spread of G's outputs {errors['G spread']:.4f} vs inputs {errors['input spread']:.4f}")
     return 0
 
