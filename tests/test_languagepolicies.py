@@ -255,20 +255,28 @@ def test_episode_cache_gives_whole_episodes_from_their_start(tiny_dataset):
 
 
 def test_subtask_training_draws_each_subtask_from_its_own_start(tmp_path):
+    from lerobot.policies.factory import make_pre_post_processors
+
     root = tmp_path / "pick_pour"
-    build_sim("pick_pour", 1, 0, root, camera_size=(32, 32))
-    entry = sidecar(root)[0]
+    build_sim("pick_pour", 2, 0, root, camera_size=(32, 32))
+    first, entry = sidecar(root)  # draw from episode 1: its global index starts at episode 0's length
     pick, pour = entry["subtasks"]
     policy = make_policy(dataset_meta(root), max_length=256, train_on_subtasks=True)
-    draw = policy.episodes.draw(torch.tensor([0, 0]), 0.0, frame_index=torch.tensor([pick["start"], pour["start"] + 3]))
+    # through lerobot's preprocessor, as lerobot-train hands it over (it drops frame_index, keeps index)
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=dataset_meta(root).stats)
+    index = torch.tensor([pick["start"], pour["start"] + 3]) + first["length"]
+    batch = pre({OBS_STATE: torch.zeros(2, 7), OBS_OBJECTS: torch.zeros(2, 6, 5), ACTION: torch.zeros(2, 7),
+                 "task": ["x", "x"], "episode_index": torch.tensor([1, 1]), "index": index,
+                 "frame_index": torch.tensor([0, 0])})
+    draw = policy.episodes.draw(batch["episode_index"], 0.0, index=batch["index"])
     assert draw.sentences == [pick["text"], pour["text"]]
     assert draw.length.tolist() == [pick["end"] - pick["start"], pour["end"] - pour["start"]]
-    whole = make_policy(dataset_meta(root), max_length=256).episodes.draw(torch.tensor([0]), 0.0)
+    whole = make_policy(dataset_meta(root), max_length=256).episodes.draw(torch.tensor([1]), 0.0)
     torch.testing.assert_close(draw.targets[1, 0], whole.targets[0, pour["start"]])  # the pour starts mid-episode
     cup, bowl = (draw.target_slots[i, 0].argmax().item() for i in (0, 1))
     assert cup != bowl and draw.objects[0, 0, cup, 0] >= 21 and draw.objects[1, 0, bowl, 0] <= 20  # cup ids 21-23
     torch.manual_seed(0)
-    augmented = policy.episodes.draw(torch.tensor([0] * 8), 1.0, frame_index=torch.tensor([pour["start"]] * 8))
+    augmented = policy.episodes.draw(torch.tensor([1] * 8), 1.0, index=index[1:].repeat(8))
     assert pour["text"] not in augmented.sentences and all(s.split()[0] != "grab" for s in augmented.sentences)
 
 

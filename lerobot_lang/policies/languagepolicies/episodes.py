@@ -20,7 +20,8 @@ With ``split_subtasks`` the cache holds LP's own unit instead: each ``subtask`` 
 (for pick_pour: the pick, then the pour) is a trajectory of its own, from its first frame, with the
 sub-task's sentence, its target (the cup for the pick, the bowl for the pour; found by parsing the
 sentence against the scene) and freshly generated paraphrases of it (seeded per episode). A sampled
-frame then stands for the sub-task it lies in (the batch's ``frame_index``).
+frame then stands for the sub-task it lies in, found from the batch's global ``index`` (lerobot's
+preprocessor keeps ``index`` and ``episode_index`` but drops ``frame_index``).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ from lerobot_lang.language.sentences import generate_paraphrases, make_spec
 from .configuration_languagepolicies import OBS_OBJECTS
 
 SIDECAR = Path("meta/lerobot_lang/episodes.jsonl")  # see dataset_builders/writer.py
-COLUMNS = (OBS_STATE, ACTION, OBS_OBJECTS, "episode_index", "frame_index")
+COLUMNS = (OBS_STATE, ACTION, OBS_OBJECTS, "episode_index", "frame_index", "index")
 
 
 @dataclass
@@ -78,9 +79,12 @@ class _Episode:
 class EpisodeCache:
     """Every episode of a dataset, normalised and padded to T, indexed by ``episode_index``."""
 
-    def __init__(self, episodes: dict[tuple[int, int], _Episode], low: np.ndarray, high: np.ndarray, max_length: int):
-        """``episodes`` is keyed by (episode_index, first frame): one key per episode, or per sub-task."""
+    def __init__(self, episodes: dict[tuple[int, int], _Episode], low: np.ndarray, high: np.ndarray, max_length: int,
+                 first_index: dict[int, int] | None = None):
+        """``episodes`` is keyed by (episode_index, first frame): one key per episode, or per sub-task;
+        ``first_index`` is each episode's global ``index`` at frame 0."""
         self.max_length = max_length
+        self.first_index = first_index or {}
         self.rows: dict[int, list[tuple[int, int]]] = {}  # episode_index -> [(first frame, cache row)]
         for row, (index, first) in enumerate(episodes):
             self.rows.setdefault(index, []).append((first, row))
@@ -99,8 +103,9 @@ class EpisodeCache:
         root = Path(root)
         frames = _read_frames(root)
         entries = _read_sidecar(root)
-        episodes = {}
+        episodes, first_index = {}, {}
         for index, rows in _episode_rows(frames["episode_index"], frames["frame_index"]).items():
+            first_index[index] = int(frames["index"][rows[0]])
             if index not in entries:
                 raise ValueError(f"episode {index} of {root} has no entry in {SIDECAR}")
             episode = {k: v[rows] for k, v in frames.items()}
@@ -111,14 +116,16 @@ class EpisodeCache:
             else:
                 episodes[index, 0] = _make_episode(episode, entries[index], max_length)
         low, high = (np.asarray(stats[OBS_STATE][k], dtype=np.float32) for k in ("min", "max"))
-        return cls(episodes, low, high, max_length)
+        return cls(episodes, low, high, max_length, first_index)
 
-    def draw(self, episode_index: Tensor, paraphrase_prob: float, frame_index: Tensor | None = None) -> EpisodeDraw:
-        """The whole episodes (or sub-tasks, at ``frame_index``) of ``episode_index`` (B,); each task
-        becomes one of its paraphrases with probability ``paraphrase_prob`` (torch's global RNG)."""
-        frames = [0] * episode_index.numel() if frame_index is None else frame_index.reshape(-1).tolist()
-        rows = torch.tensor([self._row(int(i), int(f)) for i, f in zip(episode_index.reshape(-1).tolist(), frames,
-                                                                        strict=True)])
+    def draw(self, episode_index: Tensor, paraphrase_prob: float, index: Tensor | None = None) -> EpisodeDraw:
+        """The whole episodes (or the sub-tasks holding the frames of global ``index``) of
+        ``episode_index`` (B,); each task becomes one of its paraphrases with probability
+        ``paraphrase_prob`` (torch's global RNG)."""
+        episodes = [int(i) for i in episode_index.reshape(-1).tolist()]
+        frames = [0] * len(episodes) if index is None else [
+            int(g) - self.first_index.get(e, 0) for e, g in zip(episodes, index.reshape(-1).tolist(), strict=True)]
+        rows = torch.tensor([self._row(e, f) for e, f in zip(episodes, frames, strict=True)])
         steps = torch.arange(self.max_length)
         length = self.length[rows]
         target_class = self.target_class[rows]

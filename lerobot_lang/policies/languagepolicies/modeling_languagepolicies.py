@@ -296,7 +296,7 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
             raise RuntimeError("LanguagePolicies trains on whole episodes: build the policy with dataset_meta "
                                "(lerobot's make_policy passes it)")
         draw = self.episodes.draw(batch["episode_index"], self.config.task_aug_prob if self.training else 0.0,
-                                  batch.get("frame_index") if self.config.train_on_subtasks else None)
+                                  batch.get("index") if self.config.train_on_subtasks else None)
         losses = self._losses(draw.to(batch["episode_index"].device))
         c = self.config
         weights = {"attention": c.attention_loss_weight, "trajectory": c.trajectory_loss_weight,
