@@ -12,6 +12,8 @@ runs before this module.
 from __future__ import annotations
 
 import argparse
+import os
+import shutil
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -179,6 +181,7 @@ VIZ_EXAMPLES = """\
 examples:
   lerobot-lang viz --root data/pick_pour --episode 3     # -> data/local_pick_pour_episode_3.rrd
   lerobot-lang viz --root data/pick_pour --out outputs/rrd --compress-images
+  lerobot-lang viz --root data/pick_pour --episode 3 --policy CKPT --out outputs/ep3_lp.rrd
   rerun data/local_pick_pour_episode_3.rrd               # open it in the rerun viewer
 
 The .rrd has what lerobot-dataset-viz logs (the cameras, state, action on the frame_index and
@@ -199,7 +202,8 @@ def add_viz(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--root", required=True, type=Path, metavar="DS", help="the dataset directory")
     parser.add_argument("--episode", type=int, default=0, metavar="I", help="episode index (default 0)")
     parser.add_argument(
-        "--out", type=Path, metavar="DIR", help="folder for the .rrd (default: the folder that holds DS)"
+        "--out", type=Path, metavar="DIR|F.rrd",
+        help="the .rrd file to write (a name ending in .rrd), or a folder for it (default: the folder that holds DS)"
     )
     parser.add_argument(
         "--repo-id", metavar="ID", help="dataset repo id (default: the build's, else local/<name of DS>)"
@@ -227,9 +231,17 @@ def run_viz(args: argparse.Namespace) -> int:
 
         replay = replay_policy(args.policy, args.root, args.episode, args.repo_id or default_repo_id(args.root))
         extra = {"predicted_actions": replay.actions, "attention": replay.attention, "phase": replay.phase}
-    rrd = record_episode(
-        args.root, args.episode, out_dir=args.out, repo_id=args.repo_id, compress_images=args.compress_images, **extra
-    )
+    to_file = args.out is not None and args.out.suffix == ".rrd"
+    out_dir = args.out.parent / f".{args.out.name}.partial-{os.getpid()}" if to_file else args.out
+    try:
+        rrd = record_episode(args.root, args.episode, out_dir=out_dir, repo_id=args.repo_id,
+                             compress_images=args.compress_images, **extra)
+        if to_file:
+            os.replace(rrd, args.out)
+            rrd = args.out
+    finally:
+        if to_file:
+            shutil.rmtree(out_dir, ignore_errors=True)
     print(rrd.resolve())
     return 0
 

@@ -32,10 +32,13 @@ def test_viz_with_policy_logs_attention_predictions_and_phase(tmp_path):
     data = tmp_path / "ds"
     build_sim("pick", 1, 0, data, camera_size=(32, 32))
     save_untrained_lp(data, tmp_path / "ckpt")
-    result = subprocess.run([str(BIN / "lerobot-lang"), "viz", "--root", str(data), "--out", str(tmp_path / "rrd"),
+    out = tmp_path / "rrd" / "episode_0_lp.rrd"
+    out.parent.mkdir()
+    result = subprocess.run([str(BIN / "lerobot-lang"), "viz", "--root", str(data), "--out", str(out),
                              "--policy", str(tmp_path / "ckpt")], capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stderr[-3000:]
     rrd = Path(result.stdout.strip().splitlines()[-1])
+    assert rrd == out.resolve() and [p.name for p in out.parent.iterdir()] == [out.name]  # no partial folder left
     entities = set(RrdReader(str(rrd)).store().schema().entity_paths())
     assert {"/attention", "/action/pred", "/policy/phase", "/observation.images.top/detections"} <= entities
     verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True)
