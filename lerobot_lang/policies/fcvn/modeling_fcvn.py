@@ -26,10 +26,9 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS, LanguagePoliciesConfig
-from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache
+from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache, first_frame_cache
 from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesModel
 from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import batch_tasks
-from lerobot_lang.policies.languagepolicies.processor_languagepolicies import lp_minmax_stats
 from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, token_ids
 
 from .configuration_fcvn import FCVNConfig
@@ -37,7 +36,6 @@ from .configuration_fcvn import FCVNConfig
 RESNET_FEATURES = 512
 IMAGENET_MEAN = (0.485, 0.456, 0.406)
 IMAGENET_STD = (0.229, 0.224, 0.225)
-FIRST_FRAME_CACHE_T = 2  # the episode cache is only read at frame 0: keep 2 steps per episode
 
 
 class ResNetTrunk(nn.Module):
@@ -174,10 +172,9 @@ class FCVNPolicy(PreTrainedPolicy):
 
     def _episode_cache(self, dataset_stats: dict | None, dataset_meta) -> EpisodeCache | None:
         """Each training episode's first frame (attention conditioning only; None for inference)."""
-        if dataset_meta is None or self.config.conditioning != "attention":
+        if self.config.conditioning != "attention":
             return None
-        stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, self.config.min_norm_range)
-        return EpisodeCache.from_dataset(dataset_meta.root, stats, FIRST_FRAME_CACHE_T)
+        return first_frame_cache(dataset_meta, dataset_stats, self.config.min_norm_range)
 
     def get_optim_params(self):
         return [p for p in self.parameters() if p.requires_grad]

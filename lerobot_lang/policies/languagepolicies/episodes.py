@@ -169,6 +169,20 @@ class EpisodeCache:
         return sentence
 
 
+FIRST_FRAME_T = 2  # a first-frame cache keeps 2 steps per episode: only frame 0 is read
+
+
+def first_frame_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float) -> EpisodeCache | None:
+    """Each training episode's first frame (start state, detections, target row) for policies that need
+    LP's per-episode targets but not whole trajectories (FCVN, rvlnbert); None without ``dataset_meta``."""
+    from .processor_languagepolicies import lp_minmax_stats
+
+    if dataset_meta is None:
+        return None
+    stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, min_norm_range)
+    return EpisodeCache.from_dataset(dataset_meta.root, stats, FIRST_FRAME_T)
+
+
 def _normalise(x: Tensor, low: np.ndarray, high: np.ndarray) -> Tensor:
     """lerobot's MIN_MAX, to [-1, 1] (the widened LP ranges are never empty)."""
     low_t, high_t = torch.from_numpy(low), torch.from_numpy(high)

@@ -31,15 +31,13 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
-from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache
+from lerobot_lang.policies.languagepolicies.episodes import first_frame_cache
 from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import batch_tasks
-from lerobot_lang.policies.languagepolicies.processor_languagepolicies import lp_minmax_stats
 from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, token_ids
 
 from .configuration_rvlnbert import N_CLASS_IDS, RVLNBertConfig
 
 MASKED = -1e9  # score of a padded token (finite, so a fully masked row stays a number)
-FIRST_FRAME_CACHE_T = 2  # the episode cache is only read at frame 0 (each object keeps its row)
 
 
 class ScoredAttention(nn.Module):
@@ -240,15 +238,10 @@ class RVLNBertPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.model = RVLNBertModel(config)
-        self.episodes = self._episode_cache(dataset_stats, dataset_meta)
+        # each training episode's first frame, for its target row (None for inference)
+        self.episodes = first_frame_cache(dataset_meta, dataset_stats, config.min_norm_range)
         self.reset()
 
-    def _episode_cache(self, dataset_stats: dict | None, dataset_meta) -> EpisodeCache | None:
-        """Each training episode's first frame, for its target row (None for inference)."""
-        if dataset_meta is None:
-            return None
-        stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, self.config.min_norm_range)
-        return EpisodeCache.from_dataset(dataset_meta.root, stats, FIRST_FRAME_CACHE_T)
 
     def get_optim_params(self):
         return self.parameters()
