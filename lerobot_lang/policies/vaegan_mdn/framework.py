@@ -90,6 +90,12 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     motor_uses_state: bool = True
     """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
     proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
+    residual_action: bool = True
+    """Our addition (not the authors'): the MDN means are offsets from the current normalised state,
+    i.e. the motor network predicts the next command's change. State and action share one min-max
+    range (``processor_vaegan_mdn``), so state + offset is the next command exactly. With absolute
+    means a 400-step CPU run drifted 0.105 rad/step off the demos while "repeat the state" is 0.024
+    off (RESULTS.md). Needs the state's first dims to be the action's joints (true in lang_tabletop)."""
     sequence_length: int = 4
     """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
     memory_reset_every: int = 60
@@ -117,8 +123,10 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     """Adam betas of both optimisers."""
     optimizer_weight_decay: float = 1e-5
     """Adam weight decay (authors 1e-5 on all nets)."""
-    optimizer_grad_clip_norm: float = 10.0
-    """lerobot's gradient clipping of the G/E/motor step (0 disables)."""
+    optimizer_grad_clip_norm: float = 100.0
+    """lerobot's gradient clipping of the G/E/motor step (0 disables). One norm covers E, G and the
+    motor net; at 10 the MDN's gradient (norm 57-96 in a first run) scaled the visual nets' share
+    down 6-10x, so the default leaves room above the usual norm."""
     discriminator_lr: float = 1e-4
     """Learning rate of the discriminator's private Adam (stepped inside ``forward``)."""
 
@@ -157,6 +165,9 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
                                  "(made by `lerobot-lang augment asor`); it is missing or shaped differently")
         if self.action_feature is None:
             raise ValueError(f"{self.type} needs an {ACTION!r} output feature")
+        if self.residual_action and self.state_dim < self.action_dim:
+            raise ValueError(f"residual_action needs observation.state ({self.state_dim}) to hold the "
+                             f"{self.action_dim} action joints; set --policy.residual_action=false")
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
@@ -256,7 +267,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         inputs = self._motor_inputs(mu[:, None], task, batch[OBS_STATE][:, None])
         logit_pi, means, _, self._memory = self.motor(inputs, self._memory)
         self._steps += 1
-        return mdn_mode(logit_pi, means)
+        return mdn_mode(logit_pi, self._command_means(means, batch[OBS_STATE][:, None]))
 
     def select_action(self, batch: dict, **kwargs) -> torch.Tensor:
         return self.predict_action_chunk(batch)[:, 0]
@@ -333,6 +344,12 @@ class VaeGanMdnFramework(PreTrainedPolicy):
             parts.append(state)
         return torch.cat(parts, dim=-1)
 
+    def _command_means(self, means: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
+        """(B, T, K, A) MDN means of the next command: offsets + state when ``residual_action``."""
+        if not self.config.residual_action:
+            return means
+        return means + state[..., None, : means.shape[-1]]
+
     def _motor_loss(self, latents: list[torch.Tensor], task: torch.Tensor, batch: dict, steps: int) -> torch.Tensor:
         """Mean MDN NLL (eq 4.9) of the next commands over the unpadded frames of each motor stream."""
         batch_size = task.shape[0]
@@ -343,7 +360,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         losses = []
         for z in latents:
             logit_pi, means, sigma, _ = self.motor(self._motor_inputs(z.reshape(batch_size, steps, -1), task, state))
-            nll = mdn_nll(logit_pi, means, sigma, action)
+            nll = mdn_nll(logit_pi, self._command_means(means, state), sigma, action)
             losses.append((nll * valid).sum() / valid.sum().clamp(min=1))
         return torch.stack(losses).mean()
 
@@ -361,9 +378,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         optimizer.zero_grad(set_to_none=True)
         real = torch.cat(visual.real_images)
         fake = torch.cat([generated for generated, _ in visual.adversarial_pairs]).detach()
-        with torch.no_grad():
-            z = torch.randn(labels[0].shape[0], self.config.latent_dim, device=real.device)
-            noise = torch.cat(self.generator(z))
+        noise = self._generate_from_noise(labels[0].shape[0], real.device)
         real_labels = tuple((label + 1).repeat(len(visual.real_images)) for label in labels)
         loss_real = class_loss(self.discriminator(real)[:2], real_labels)
         loss_fake = class_loss(self.discriminator(fake)[:2], fake_labels(fake.shape[0], fake.device))
@@ -373,6 +388,16 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         optimizer.step()
         optimizer.zero_grad(set_to_none=True)
         return loss.item()
+
+    @torch.no_grad()
+    def _generate_from_noise(self, n: int, device) -> torch.Tensor:
+        """G(z ~ N(0, I)) for L_noise (eq 4.4), with G's BatchNorm in eval mode so that noise
+        batches do not move the running statistics that encoded frames are decoded with."""
+        was_training = self.generator.training
+        self.generator.eval()
+        noise = torch.cat(self.generator(torch.randn(n, self.config.latent_dim, device=device)))
+        self.generator.train(was_training)
+        return noise
 
     def _generator_terms(self, visual: VisualPass, labels: tuple[torch.Tensor, torch.Tensor]):
         """(L_GD, L_fea): D must see the target in G's images, with real images' features (eqs 4.5, 4.6)."""
