@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang.envs.reward_shaping import tcp_path_of
 from lerobot_lang.metrics import LP_PAPER, METRICS, from_env_infos, lp_table
 
 PROTOCOLS: dict[str, list[str]] = {
@@ -31,9 +32,11 @@ PROTOCOLS: dict[str, list[str]] = {
     "disturbance": ["--env.disturbance=move"],
     "interjection": ["--env.interjection=true"],
     "clutter": ["--env.clutter=2"],
+    "push": ["--env.disturbance=push"],
 }
 PROTOCOL_OF = {"benign": {}, "heldout": {"vocabulary": "heldout"}, "illumination": {"illumination": True},
-               "disturbance": {"disturbance": "move"}, "interjection": {"interjection": True}, "clutter": {"clutter": 2}}
+               "disturbance": {"disturbance": "move"}, "interjection": {"interjection": True}, "clutter": {"clutter": 2},
+               "push": {"disturbance": "push"}}
 # LP's generalisation numbers (facts §1.9): Seq on new users' sentences, task completion under lighting.
 PAPER_BY_PROTOCOL = {"benign": LP_PAPER, "heldout": {"Seq": 0.64, "Pour": 0.69, "Pick": 0.93}, "illumination": {"Seq": 0.62}}
 EVAL_SEED = 100_000  # test scenes: far from the builder's hashed expert seeds
@@ -72,10 +75,11 @@ def expert_plan(task: str, seed: int, protocol: dict) -> dict[str, np.ndarray]:
 
     rec = collect_episode(task, seed, camera_size=(32, 32), protocol=Protocol(**protocol))
     joints = rec.frames["action"][:, :6]
+    tcp = {"tcp": tcp_path_of(rec.frames["observation.state"])}
     if task != "pick_pour":
-        return {task: joints}
+        return {task: joints} | tcp
     boundary = next((s.start for s in rec.subtasks if s.start > 0), len(joints))
-    return {"pick": joints[:boundary], "pour": joints[boundary:]}
+    return {"pick": joints[:boundary], "pour": joints[boundary:]} | tcp
 
 
 def interactions(episode: dict, planned: dict[str, np.ndarray]) -> list:
@@ -98,13 +102,27 @@ def score_records(record_dir: Path, protocol: str) -> dict:
     from lerobot_lang.envs.recording import read_episodes
 
     episodes = read_episodes(record_dir)
-    results = []
+    results, fidelity = [], []
     for ep in episodes:
-        results += interactions(ep, expert_plan(ep["task"], ep["seed"], PROTOCOL_OF[protocol]))
+        plan = expert_plan(ep["task"], ep["seed"], PROTOCOL_OF[protocol])
+        results += interactions(ep, plan)
+        fidelity.append(path_fidelity(ep, plan["tcp"]))
     table = lp_table(results)
     table["episodes"] = len(episodes)
     table["success"] = float(np.mean([ep["success"] for ep in episodes])) if episodes else math.nan
+    for key in ("nDTW", "SDTW"):
+        table[key] = float(np.mean([f[key] for f in fidelity])) if fidelity else math.nan
+    table["disturbed"] = float(np.mean([any(i.get("disturbed", False) for i in ep["infos"]) for ep in episodes])) if episodes else math.nan
     return table
+
+
+def path_fidelity(episode: dict, expert_tcp: np.ndarray) -> dict[str, float]:
+    """nDTW and SDTW (``lerobot_lang.metrics.dtw``, d_th 0.1 m) of the executed TCP path against the
+    scripted expert's on the same scene and protocol; SDTW counts the env's own success."""
+    from lerobot_lang.metrics.dtw import ndtw
+
+    value = ndtw(episode["tcp"], expert_tcp)
+    return {"nDTW": value, "SDTW": value if episode["success"] else 0.0}
 
 
 def write_reports(tables: dict[str, dict], out: Path, command: str) -> None:
@@ -118,7 +136,7 @@ def markdown_table(tables: dict[str, dict], command: str) -> str:
     cols = list(tables)
     lines = [f"`{command}`", "", "| metric | " + " | ".join(f"{c} (ours) | {c} (LP paper)" for c in cols) + " |",
              "|---|" + "---:|---:|" * len(cols)]
-    for key in ("episodes", "success", *METRICS):
+    for key in ("episodes", "success", "nDTW", "SDTW", "disturbed", *METRICS):
         cells = []
         for c in cols:
             cells += [_fmt(tables[c].get(key)), _fmt(PAPER_BY_PROTOCOL.get(c, {}).get(key))]

@@ -365,6 +365,8 @@ examples:
   lerobot-lang bench lp --policy outputs/train/lp/checkpoints/last/pretrained_model --out outputs/bench/lp
   lerobot-lang bench lp --policy CKPT --out DIR --protocols benign,heldout --episodes 20 --policy-arg=--policy.mc_samples=50
   lerobot-lang bench lp --policy CKPT --out DIR --protocols interjection --episodes 4 --rrd 1   # + .rrd per rollout
+  lerobot-lang bench lp --policy CKPT --out DIR --task pick --protocols benign,clutter,push --episodes 50 \
+      --policy-arg=--env.observation_height=64 --policy-arg=--env.observation_width=64   # a 64x64-camera policy
 
 For each protocol it runs lerobot-eval (with --env.record_dir) and writes DIR/results.{md,json,png}
 with LP's metrics beside the LP paper's numbers.
@@ -375,7 +377,9 @@ def add_bench(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "bench", help="score a policy under the lang_tabletop protocols with LP's metrics",
         description="Run lerobot-eval over lang_tabletop protocols and tabulate LanguagePolicies' metrics\n"
-        "(Pick, Pour, Seq, Dtc, PIn, QDif, MAE, Dst, per-feature pour success) beside the paper's.",
+        "(Pick, Pour, Seq, Dtc, PIn, QDif, MAE, Dst, per-feature pour success) beside the paper's, with the\n"
+        "success rate, nDTW / SDTW of the TCP path against the scripted expert's on the same scene (d_th 0.1 m)\n"
+        "and the share of episodes a disturbance actually hit.",
         epilog=BENCH_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("suite", choices=["lp"], help="the metric suite (lp: LanguagePolicies')")
     parser.add_argument("--policy", required=True, type=Path, metavar="CKPT", help="a pretrained_model folder")

@@ -5,7 +5,9 @@ import subprocess
 import sys
 from pathlib import Path
 
-from lerobot_lang.bench import markdown_table, score_records, write_reports
+import numpy as np
+
+from lerobot_lang.bench import markdown_table, path_fidelity, score_records, write_reports
 from lerobot_lang.envs import LangTabletopEnv
 from lerobot_lang.envs.expert import ExpertController
 
@@ -28,10 +30,19 @@ def test_the_scripted_expert_scores_perfectly_on_lp_metrics(tmp_path):
     assert table["episodes"] == 2
     assert table["Pick"] == table["Pour"] == table["Seq"] == table["Dtc"] == 1.0
     assert table["PIn"] > 0.5 and table["MAE"] < 0.05 and table["Dst"] < 10.0
+    assert table["nDTW"] > 0.9 and table["SDTW"] == table["nDTW"] and table["disturbed"] == 0.0
     write_reports({"benign": table}, tmp_path, command="test")
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["protocols"]["benign"]["Seq"] == 1.0 and (tmp_path / "results.png").stat().st_size > 0
     assert "| Seq | 1.00 | 0.84 |" in markdown_table({"benign": table}, "test")
+
+
+def test_path_fidelity_against_the_expert_path():
+    expert = np.stack([np.linspace(0, 0.3, 31), np.zeros(31), np.zeros(31)], axis=1)
+    shifted = expert + np.array([0.0, 0.1, 0.0])  # d_th = 0.1 m off at every point: nDTW = exp(-1)
+    assert path_fidelity({"tcp": expert.tolist(), "success": True}, expert) == {"nDTW": 1.0, "SDTW": 1.0}
+    scores = path_fidelity({"tcp": shifted.tolist(), "success": False}, expert)
+    assert abs(scores["nDTW"] - np.exp(-1)) < 1e-9 and scores["SDTW"] == 0.0
 
 
 def test_bench_rejects_bad_input(tmp_path):

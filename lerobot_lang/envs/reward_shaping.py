@@ -79,12 +79,18 @@ def shaped_reward(d_prev: float, d_now: float, p_prev: float, p_now: float, epis
 
 def expert_tcp_path(task: str, seed: int) -> np.ndarray:
     """The scripted expert's TCP path (T, 3) on the scene of ``seed`` (the demo a dataset would hold)."""
-    from lerobot_lang.envs.expert import arm_ik
     from lerobot_lang.envs.rollout import collect_episode
 
     record = collect_episode(task, seed, camera_size=(16, 16))
+    return tcp_path_of(record.frames["observation.state"])
+
+
+def tcp_path_of(joint_states: np.ndarray) -> np.ndarray:
+    """(T, 3) TCP positions of a (T, >=6) joint path, by the arm's forward kinematics."""
+    from lerobot_lang.envs.expert import arm_ik
+
     ik = arm_ik()
-    return np.stack([ik.fk(q[:6])[0] for q in record.frames["observation.state"]])
+    return np.stack([ik.fk(q[:6])[0] for q in joint_states])
 
 
 class ShapedRewardWrapper(gym.Wrapper):
