@@ -4,7 +4,8 @@ Both produce the same three composited streams per frame (O_DA = demo + distract
 target, O_EAC = empty + distractors + target) from the same prepared (rotated, perspective-warped)
 ASOR cut-outs, drawn once per episode as the converter does; only the pasting differs:
 
-* batched: ``compositing.build_layer`` once per episode, then ``composite`` over all frames at once;
+* batched: ``compositing.prepare_pastes`` once per episode (each sprite warped once and cropped to
+  its non-transparent pixels), then ``composite`` over all frames at once, as ``asor.episode_streams``;
 * PIL: for every frame and stream, ``Image.paste`` of each sprite with its alpha as the mask.
 
 Run pinned to one core, e.g.::
@@ -27,19 +28,20 @@ import torch  # noqa: E402
 from PIL import Image  # noqa: E402
 
 from lerobot_lang.augment.asor import draw_episode  # noqa: E402
-from lerobot_lang.augment.compositing import build_layer, composite, transformed_sprite  # noqa: E402
+from lerobot_lang.augment.compositing import composite, prepare_pastes, transformed_sprite  # noqa: E402
 from lerobot_lang.augment.sprites import load_sprite_folder  # noqa: E402
 
 ASOR_GRID = Path("/work/shared/fixtures/asor_objects_grid")
 SIDE = 128
+MAX_DIFFERENCE = 2  # grey levels allowed between the batched and the PIL streams
 
 
 def batched_streams(demo, empty, library, draw, frame_hw, out):
-    """What the converter runs per episode: three layers, three batched blends into output buffers."""
-    clutter = build_layer(library, draw.distractor_placements, frame_hw)
-    target = build_layer(library, draw.target_placement, frame_hw)
-    scene = build_layer(library, [*draw.distractor_placements, *draw.target_placement], frame_hw)
-    return composite(demo, clutter, out[0]), composite(empty, target, out[1]), composite(empty, scene, out[2])
+    """What the converter runs per episode (``asor.episode_streams`` less O_E, a plain copy): the
+    sprites prepared once, three batched blends into the output buffers."""
+    clutter = prepare_pastes(library, draw.distractor_placements, frame_hw)
+    target = prepare_pastes(library, draw.target_placement, frame_hw)
+    return composite(demo, clutter, out[0]), composite(empty, target, out[1]), composite(empty, clutter + target, out[2])
 
 
 def pil_streams(demo, empty, library, draw, frame_hw, out):
@@ -59,6 +61,13 @@ def pil_streams(demo, empty, library, draw, frame_hw, out):
             for sprite, x, y in sprites:
                 image.paste(sprite, (x, y), sprite)
             out[stream][t] = np.asarray(image)
+    return out
+
+
+def copy_streams(demo, empty, library, draw, frame_hw, out):
+    """The floor: the three output streams copied from their sources with no sprite at all."""
+    for buffer, source in zip(out, (demo, empty, empty), strict=True):
+        np.copyto(buffer, source)
     return out
 
 
@@ -89,21 +98,31 @@ def main() -> None:
                  rng.integers(0, 256, (args.frames, SIDE, SIDE, 3), dtype=np.uint8),
                  draw_episode(np.random.default_rng(e), library, None)) for e in range(args.episodes)]
     frames = args.episodes * args.frames
-    timings = {}
-    for name, method in (("batched", batched_streams), ("pil", pil_streams)):
-        runs = [time_method(method, episodes, library, frame_hw) for _ in range(args.repeats)]
-        timings[name] = min(seconds for seconds, _ in runs)
-        outputs = runs[0][1]
-        if name == "batched":
-            reference = outputs
-    worst = max(int(np.abs(a.astype(int) - b).max()) for ours, pils in zip(reference, outputs, strict=True)
-                for a, b in zip(ours, pils, strict=True))
+    methods = {"batched": batched_streams, "pil": pil_streams, "copy": copy_streams}
+    runs = {name: [] for name in methods}
+    for _ in range(args.repeats):  # interleaved, so a change of load hits every method alike
+        for name, method in methods.items():
+            runs[name].append(time_method(method, episodes, library, frame_hw))
+    timings = {name: min(seconds for seconds, _ in timed) for name, timed in runs.items()}
+    ours, pils = runs["batched"][0][1], runs["pil"][0][1]
+    deterministic = all(np.array_equal(a, b) for _, other in runs["batched"][1:]
+                        for buffers, again in zip(ours, other, strict=True) for a, b in zip(buffers, again, strict=True))
+    differences = [np.abs(a.astype(np.int16) - b) for buffers, references in zip(ours, pils, strict=True)
+                   for a, b in zip(buffers, references, strict=True)]
+    worst = max(int(d.max()) for d in differences)
+    differing = sum(int(np.count_nonzero(d)) for d in differences) / sum(d.size for d in differences)
+    pasted = sum(int(np.count_nonzero(a != b)) for buffers, (demo, empty, _) in zip(ours, episodes, strict=True)
+                 for a, b in zip(buffers, (demo, empty, empty), strict=True)) / (3 * frames * SIDE * SIDE * 3)
     print(f"{args.episodes} episodes x {args.frames} frames at {SIDE}x{SIDE}, 3 composited streams per frame, "
           f"1 thread, best of {args.repeats}")
     for name, seconds in timings.items():
         print(f"  {name:8s} {frames / seconds:10.0f} frames/s  ({seconds:.3f} s)")
-    print(f"  speed-up {timings['pil'] / timings['batched']:.1f}x; max |batched - PIL| pixel difference {worst}")
-
+    print(f"  speed-up {timings['pil'] / timings['batched']:.1f}x; max |batched - PIL| pixel difference {worst} "
+          f"({100 * differing:.2f} % of values differ); {100 * pasted:.1f} % of values changed by the sprites; "
+          f"batched repeats identical: {deterministic}")
+    if worst > MAX_DIFFERENCE or not deterministic:
+        raise SystemExit(f"batched output disagrees with PIL by {worst} > {MAX_DIFFERENCE} grey levels "
+                         f"or is not deterministic")
 
 if __name__ == "__main__":
     main()

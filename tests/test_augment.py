@@ -206,3 +206,32 @@ def test_help_names_the_features(capsys):
     for stream in STREAM_KEYS:
         assert f"observation.images.<cam>_asor_{stream} " in out
     assert "observation.asor_target" in out and "examples:" in out
+
+
+def test_composite_matches_a_pil_paste_and_is_deterministic():
+    """The batched compositor against PIL's ``Image.paste`` (alpha as mask) of the same sprites, frame by
+    frame: the same pixels (the brief allows 2 grey levels; the blend is PIL's own rounding), identical
+    on a rerun; 11 frames cover a partial chunk, cell 16 with jitter a sprite cut by the frame's edge."""
+    from lerobot_lang.augment.asor import draw_episode
+    from lerobot_lang.augment.compositing import Placement, composite, prepare_pastes, transformed_sprite
+    from lerobot_lang.augment.sprites import load_sprite_folder
+
+    frame_hw = (64, 64)
+    library = load_sprite_folder(ASOR_GRID, frame_hw)
+    draw = draw_episode(np.random.default_rng(3), library, None)
+    edge = Placement(1, 16, (3, 3), 9, ((5, -3), (0, 0), (-9, 9), (2, 2)))
+    placements = [*draw.distractor_placements, *draw.target_placement, edge]
+    frames = np.random.default_rng(0).integers(0, 256, (11, *frame_hw, 3), dtype=np.uint8)
+    ours = composite(frames, prepare_pastes(library, placements, frame_hw))
+    sprites = [transformed_sprite(library.objects[p.object_index].cells[p.cell], p, frame_hw) for p in placements]
+    for frame, got in zip(frames, ours, strict=True):
+        image = Image.fromarray(frame)
+        for rgba, x, y in sprites:
+            sprite = Image.fromarray(rgba, "RGBA")
+            image.paste(sprite, (x, y), sprite)
+        np.testing.assert_array_equal(got, np.asarray(image))
+    assert (ours != frames).any()
+    out = np.zeros_like(frames)
+    assert composite(frames, prepare_pastes(library, placements, frame_hw), out) is out
+    np.testing.assert_array_equal(out, ours)
+    np.testing.assert_array_equal(composite(frames, []), frames)

@@ -38,7 +38,7 @@ import numpy as np
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
-from lerobot_lang.augment.compositing import Placement, build_layer, composite, draw_placements
+from lerobot_lang.augment.compositing import Placement, composite, draw_placements, prepare_pastes
 from lerobot_lang.augment.sprites import SpriteError, SpriteLibrary, load_sprite_folder
 
 IMAGE_PREFIX = "observation.images."
@@ -334,12 +334,10 @@ def episode_streams(demo: np.ndarray, empty: np.ndarray, library: SpriteLibrary,
     """O_DA, O_E, O_EA, O_EAC of one episode, each (T, H, W, 3) uint8 (the target is pasted last),
     written into ``out`` (stream -> array) when given."""
     out = out or {}
-    clutter = build_layer(library, draw.distractor_placements, frame_hw)
-    target = build_layer(library, draw.target_placement, frame_hw)
-    scene = build_layer(library, [*draw.distractor_placements, *draw.target_placement], frame_hw)
-    streams = {"da": composite(demo, clutter, out.get("da")), "e": composite(empty, None, out.get("e")),
-               "ea": composite(empty, target, out.get("ea")), "eac": composite(empty, scene, out.get("eac"))}
-    return streams
+    clutter = prepare_pastes(library, draw.distractor_placements, frame_hw)  # each sprite warped once
+    target = prepare_pastes(library, draw.target_placement, frame_hw)
+    return {"da": composite(demo, clutter, out.get("da")), "e": composite(empty, [], out.get("e")),
+            "ea": composite(empty, target, out.get("ea")), "eac": composite(empty, clutter + target, out.get("eac"))}
 
 
 def _write_streams(dataset, camera, frame_hw, library, empty, sim_entries, seed, workspace: Path):

@@ -13,8 +13,8 @@ its pixel numbers written for 128x128 frames and scaled to the frame here:
   of ASOR's own rig is not applied.
 
 Everything pasted in an episode is drawn once (ASOR's ``apply_previous``: temporally consistent
-clutter), so the sprites are flattened into one premultiplied layer and blended into all frames of
-the episode in one numpy operation over the layer's bounding box.
+clutter), so each sprite is warped once per episode, cropped to its non-transparent pixels, and
+blended into all frames of the episode by a few vectorised calls per chunk of frames.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ JITTER_RANGE = (-4, 4)  # U{-4..3}: numpy's integers(low, high) excludes high
 ROTATION_RANGE = (-15, 15)  # degrees, U{-15..14}
 CORNER_NOISE_RANGE = (-10, 10)  # U{-10..9} / 224 of the frame side
 CORNER_NOISE_SCALE = 224
+CHUNK_FRAMES = 8  # frames blended per OpenCV call: the chunk and its tiles stay in the core's cache
 
 
 @dataclass(frozen=True)
@@ -48,12 +49,22 @@ class Placement:
 
 
 @dataclass(frozen=True)
-class Layer:
-    """Flattened sprites: premultiplied colour and alpha (0..255) over the box ``y0:y1, x0:x1``."""
+class Paste:
+    """One placed sprite, cropped to its non-transparent pixels inside the frame, ready to blend.
 
-    box: tuple[int, int, int, int]  # y0, y1, x0, x1
-    color: np.ndarray  # uint16 (h, w, 3), premultiplied, <= alpha
-    alpha: np.ndarray  # uint16 (h, w, 1)
+    ``keep`` is ``255 - alpha`` and ``color`` is ``rgb * alpha`` (straight colour times alpha), both
+    uint16 and repeated over :data:`CHUNK_FRAMES` frames (``(CHUNK_FRAMES, h, w, 3)``), so each step
+    of the blend is one call over a whole chunk of frames.
+    """
+
+    y: int
+    x: int
+    keep: np.ndarray
+    color: np.ndarray
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.keep.shape[1:3]
 
 
 def draw_placements(rng: np.random.Generator, objects: list[int], cells: list[int] | None = None) -> list[Placement]:
@@ -122,48 +133,58 @@ def _warp_in_frame(rgba: np.ndarray, x: float, y: float, homography: np.ndarray)
     return warped, int(origin[0]), int(origin[1])
 
 
-def build_layer(library: SpriteLibrary, placements: list[Placement], frame_hw: tuple[int, int]) -> Layer | None:
-    """Flatten the placed sprites (later ones on top, Porter-Duff *over*) into one layer."""
-    h, w = frame_hw
-    color = np.zeros((h, w, 3), np.float32)
-    alpha = np.zeros((h, w, 1), np.float32)
+def prepare_pastes(library: SpriteLibrary, placements: list[Placement], frame_hw: tuple[int, int]) -> list[Paste]:
+    """The placed sprites (in paste order) as :class:`Paste` tiles; sprites falling outside the frame are dropped."""
+    pastes = []
     for placement in placements:
-        obj = library.objects[placement.object_index]
-        sprite, x, y = transformed_sprite(obj.cells[placement.cell], placement, frame_hw)
-        fy0, fy1, fx0, fx1 = max(y, 0), min(y + sprite.shape[0], h), max(x, 0), min(x + sprite.shape[1], w)
-        if fy0 >= fy1 or fx0 >= fx1:
-            continue
-        part = sprite[fy0 - y: fy1 - y, fx0 - x: fx1 - x].astype(np.float32)
-        a = part[..., 3:] / 255
-        color[fy0:fy1, fx0:fx1] = part[..., :3] * a + color[fy0:fy1, fx0:fx1] * (1 - a)
-        alpha[fy0:fy1, fx0:fx1] = a + alpha[fy0:fy1, fx0:fx1] * (1 - a)
-    alpha8 = np.round(alpha * 255)
-    ys, xs = np.nonzero(alpha8[..., 0])
+        sprite, x, y = transformed_sprite(library.objects[placement.object_index].cells[placement.cell], placement, frame_hw)
+        paste = _paste_tile(sprite, x, y, frame_hw)
+        if paste is not None:
+            pastes.append(paste)
+    return pastes
+
+
+def _paste_tile(sprite: np.ndarray, x: int, y: int, frame_hw: tuple[int, int]) -> Paste | None:
+    """Clip the RGBA ``sprite`` at (x, y) to the frame, crop it to its alpha > 0 box, precompute its blend terms."""
+    h, w = frame_hw
+    fy0, fy1, fx0, fx1 = max(y, 0), min(y + sprite.shape[0], h), max(x, 0), min(x + sprite.shape[1], w)
+    if fy0 >= fy1 or fx0 >= fx1:
+        return None
+    part = sprite[fy0 - y: fy1 - y, fx0 - x: fx1 - x]
+    ys, xs = np.nonzero(part[..., 3])
     if len(ys) == 0:
         return None
-    y0, y1, x0, x1 = ys.min(), ys.max() + 1, xs.min(), xs.max() + 1
-    alpha8 = alpha8[y0:y1, x0:x1].astype(np.uint16)
-    color8 = np.minimum(np.round(color[y0:y1, x0:x1]), alpha8).astype(np.uint16)
-    return Layer((int(y0), int(y1), int(x0), int(x1)), color8, alpha8)
+    part = part[ys.min(): ys.max() + 1, xs.min(): xs.max() + 1]
+    alpha = part[..., 3:].astype(np.uint16)
+    repeat = (CHUNK_FRAMES, *part.shape[:2], 3)
+    return Paste(fy0 + int(ys.min()), fx0 + int(xs.min()), np.ascontiguousarray(np.broadcast_to(255 - alpha, repeat)),
+                 np.ascontiguousarray(np.broadcast_to(part[..., :3] * alpha, repeat)))
 
 
-def composite(frames: np.ndarray, layer: Layer | None, out: np.ndarray | None = None) -> np.ndarray:
-    """``layer`` over every frame of ``frames`` (T, H, W, 3) uint8 in one batched integer blend over
-    the layer's box, into ``out`` (a new array by default; the converter passes its output slice).
+def composite(frames: np.ndarray, pastes: list[Paste], out: np.ndarray | None = None) -> np.ndarray:
+    """Paste ``pastes`` (later ones on top) onto every frame of ``frames`` (T, H, W, 3) uint8, into
+    ``out`` (a new array by default; the converter passes its output slice).
 
-    ``out = (frame * (255 - a) + colour_premultiplied * 255 + 127) // 255``: exact in uint16, as the
-    premultiplied colour never exceeds the alpha (so the sum stays <= 255 * 255 + 127).
+    The blend is PIL's ``Image.paste(sprite, xy, mask=sprite)``, bit for bit:
+    ``round((frame * (255 - a) + rgb * a) / 255)``, the numerator exact in uint16 (at most 255 * 255)
+    and the rounding division done by OpenCV's ``convertScaleAbs`` (the quotient is never a tie).
+    Frames go in chunks of :data:`CHUNK_FRAMES` (copied, then blended while in the core's cache);
+    per chunk and sprite, four vectorised calls over the sprite's own tile only.
     """
     if out is None:
-        out = frames.copy()
-    elif out is not frames:
-        out[...] = frames
-    if layer is None:
-        return out
-    y0, y1, x0, x1 = layer.box
-    region = out[:, y0:y1, x0:x1].astype(np.uint16)
-    region *= 255 - layer.alpha
-    region += layer.color * 255 + 127
-    region //= 255
-    out[:, y0:y1, x0:x1] = region
+        out = np.empty_like(frames)
+    wide = [np.empty(p.keep.shape, np.uint16) for p in pastes]
+    narrow = [np.empty(p.keep.shape, np.uint8) for p in pastes]
+    for t0 in range(0, len(out), CHUNK_FRAMES):
+        t1 = min(t0 + CHUNK_FRAMES, len(out))
+        if out is not frames:
+            np.copyto(out[t0:t1], frames[t0:t1])
+        for paste, numerator, blended in zip(pastes, wide, narrow, strict=True):
+            h, w = paste.shape
+            view = out[t0:t1, paste.y: paste.y + h, paste.x: paste.x + w]
+            n, result = numerator[: t1 - t0], blended[: t1 - t0]
+            np.multiply(view, paste.keep[: t1 - t0], out=n)
+            np.add(n, paste.color[: t1 - t0], out=n)
+            cv2.convertScaleAbs(n.reshape(-1, w * 3), dst=result.reshape(-1, w * 3), alpha=1 / 255)
+            view[...] = result
     return out
