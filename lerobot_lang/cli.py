@@ -359,7 +359,7 @@ def train_and_eval_lp(dataset: Path, repo_id: str, task: str, out: Path, steps: 
 # ---------------------------------------------------------------- bench
 
 
-BENCH_PROTOCOLS = ("benign", "heldout", "illumination", "disturbance", "interjection", "clutter")
+BENCH_PROTOCOLS = ("benign", "heldout", "illumination", "disturbance", "interjection", "clutter", "push")  # = bench.PROTOCOLS
 BENCH_EXAMPLES = """\
 examples:
   lerobot-lang bench lp --policy outputs/train/lp/checkpoints/last/pretrained_model --out outputs/bench/lp

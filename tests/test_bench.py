@@ -74,3 +74,10 @@ def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrds[0])],
                             capture_output=True, text=True)
     assert verify.returncode == 0, verify.stderr
+
+
+def test_the_cli_offers_exactly_the_benchs_protocols():
+    from lerobot_lang.bench import PROTOCOL_OF, PROTOCOLS
+    from lerobot_lang.cli import BENCH_PROTOCOLS
+
+    assert set(BENCH_PROTOCOLS) == set(PROTOCOLS) == set(PROTOCOL_OF)
