@@ -3,7 +3,7 @@
     taskset -c 0 .venv/bin/python benchmarks/bench_fcvn_rvlnbert_latency.py [--steps 200] [--camera 128]
 
 Freshly initialised policies at their default sizes (FCVN: the paper's dense layers, ResNet-18 at
-``image_size`` 128, both conditionings; rvlnbert: d_model 64, 2 + 2 layers, 6 object + 4 patch tokens),
+``image_size`` 64 (the results runs') and 128 (the default), both conditionings; rvlnbert: d_model 64, 2 + 2 layers, 6 object + 4 patch tokens),
 plus FCVN at the paper's 224x224 input for reference. One camera frame of ``--camera`` pixels per step,
 batch 1, ``torch.set_num_threads(1)``; the first 5 steps are dropped. Prints one JSON line per
 policy with wall-clock and process-CPU p50 / p95 (ms) and whether the wall-clock p95 fits 50 ms.
@@ -53,8 +53,10 @@ def time_steps(policy, camera: int, steps: int) -> tuple[np.ndarray, np.ndarray]
 def policies(camera: int):
     inputs, outputs = features(camera)
     for conditioning in ("attention", "language"):
-        config = FCVNConfig(input_features=inputs, output_features=outputs, device="cpu", conditioning=conditioning)
-        yield f"fcvn[{conditioning}, {config.image_size}px]", FCVNPolicy(config), camera
+        for image_size in (64, 128):  # 64: the results runs' input (`--policy.image_size=64`); 128: the default
+            config = FCVNConfig(input_features=inputs, output_features=outputs, device="cpu", conditioning=conditioning,
+                                image_size=image_size)
+            yield f"fcvn[{conditioning}, {config.image_size}px]", FCVNPolicy(config), camera
     inputs224, outputs224 = features(224)
     paper = FCVNConfig(input_features=inputs224, output_features=outputs224, device="cpu", image_size=224)
     yield "fcvn[attention, 224px, paper]", FCVNPolicy(paper), 224
