@@ -37,7 +37,10 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lerobot-lang`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    from lerobot_lang import video_backend
     from lerobot_lang.check import DatasetCheckFailed
+
+    video_backend.install()
 
     try:
         return args.run(args)

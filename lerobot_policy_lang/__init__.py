@@ -4,11 +4,15 @@
 registers the env and the policy configs.
 """
 
-import lerobot_lang.envs  # noqa: F401  registers --env.type=lang_tabletop and the gym id
-import lerobot_lang.policies.languagepolicies  # noqa: F401  registers --policy.type=languagepolicies
-import lerobot_lang.policies.fcvn  # noqa: F401  registers --policy.type=fcvn
-import lerobot_lang.policies.rvlnbert  # noqa: F401  registers --policy.type=rvlnbert
-import lerobot_lang.policies.vaegan_mdn  # noqa: F401  registers --policy.type=vaegan_mdn (the "[56]" baseline)
-import lerobot_lang.policies.tfa  # noqa: F401  registers --policy.type=tfa
-import lerobot_lang.policies.asor_ia  # noqa: F401  registers --policy.type=asor_ia
-import lerobot_lang.policies.asor_ea  # noqa: F401  registers --policy.type=asor_ea
+from lerobot_lang import video_backend
+
+video_backend.install()  # one line instead of torchcodec's traceback on machines without FFmpeg
+
+import lerobot_lang.envs  # noqa: E402, F401  registers --env.type=lang_tabletop and the gym id
+import lerobot_lang.policies.languagepolicies  # noqa: E402, F401  registers --policy.type=languagepolicies
+import lerobot_lang.policies.fcvn  # noqa: E402, F401  registers --policy.type=fcvn
+import lerobot_lang.policies.rvlnbert  # noqa: E402, F401  registers --policy.type=rvlnbert
+import lerobot_lang.policies.vaegan_mdn  # noqa: E402, F401  registers --policy.type=vaegan_mdn (the "[56]" baseline)
+import lerobot_lang.policies.tfa  # noqa: E402, F401  registers --policy.type=tfa
+import lerobot_lang.policies.asor_ia  # noqa: E402, F401  registers --policy.type=asor_ia
+import lerobot_lang.policies.asor_ea  # noqa: E402, F401  registers --policy.type=asor_ea
