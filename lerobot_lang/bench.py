@@ -112,7 +112,11 @@ def score_records(record_dir: Path, protocol: str) -> dict:
     table["success"] = float(np.mean([ep["success"] for ep in episodes])) if episodes else math.nan
     for key in ("nDTW", "SDTW"):
         table[key] = float(np.mean([f[key] for f in fidelity])) if fidelity else math.nan
-    table["disturbed"] = float(np.mean([any(i.get("disturbed", False) for i in ep["infos"]) for ep in episodes])) if episodes else math.nan
+    disturbed = [any(i.get("disturbed", False) for i in ep["infos"]) for ep in episodes]
+    table["disturbed"] = float(np.mean(disturbed)) if episodes else math.nan
+    # TFA's recovery rate (seed 001 ch. 4): successes among the episodes a disturbance actually hit.
+    hit = [ep["success"] for ep, d in zip(episodes, disturbed, strict=True) if d]
+    table["recovered"] = float(np.mean(hit)) if hit else math.nan
     return table
 
 
@@ -136,7 +140,7 @@ def markdown_table(tables: dict[str, dict], command: str) -> str:
     cols = list(tables)
     lines = [f"`{command}`", "", "| metric | " + " | ".join(f"{c} (ours) | {c} (LP paper)" for c in cols) + " |",
              "|---|" + "---:|---:|" * len(cols)]
-    for key in ("episodes", "success", "nDTW", "SDTW", "disturbed", *METRICS):
+    for key in ("episodes", "success", "nDTW", "SDTW", "disturbed", "recovered", *METRICS):
         cells = []
         for c in cols:
             cells += [_fmt(tables[c].get(key)), _fmt(PAPER_BY_PROTOCOL.get(c, {}).get(key))]

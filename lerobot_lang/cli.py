@@ -382,7 +382,7 @@ def add_bench(commands: argparse._SubParsersAction) -> None:
         description="Run lerobot-eval over lang_tabletop protocols and tabulate LanguagePolicies' metrics\n"
         "(Pick, Pour, Seq, Dtc, PIn, QDif, MAE, Dst, per-feature pour success) beside the paper's, with the\n"
         "success rate, nDTW / SDTW of the TCP path against the scripted expert's on the same scene (d_th 0.1 m)\n"
-        "and the share of episodes a disturbance actually hit.",
+        "the share of episodes a disturbance actually hit, and the success rate among those (recovered).",
         epilog=BENCH_EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("suite", choices=["lp"], help="the metric suite (lp: LanguagePolicies')")
     parser.add_argument("--policy", required=True, type=Path, metavar="CKPT", help="a pretrained_model folder")

@@ -14,8 +14,9 @@ from lerobot_lang.envs.expert import ExpertController
 CLI = Path(sys.executable).parent / "lerobot-lang"
 
 
-def record_expert_episodes(record_dir: Path, task: str, seeds) -> None:
-    env = LangTabletopEnv(task, record_dir=str(record_dir), terminate_on_success=False, subtask_commands=True)
+def record_expert_episodes(record_dir: Path, task: str, seeds, protocol: dict | None = None) -> None:
+    env = LangTabletopEnv(task, record_dir=str(record_dir), terminate_on_success=False, subtask_commands=True,
+                          protocol=protocol)
     for seed in seeds:
         env.reset(seed=seed)
         expert = ExpertController(env)
@@ -31,10 +32,17 @@ def test_the_scripted_expert_scores_perfectly_on_lp_metrics(tmp_path):
     assert table["Pick"] == table["Pour"] == table["Seq"] == table["Dtc"] == 1.0
     assert table["PIn"] > 0.5 and table["MAE"] < 0.05 and table["Dst"] < 10.0
     assert table["nDTW"] > 0.9 and table["SDTW"] == table["nDTW"] and table["disturbed"] == 0.0
+    assert np.isnan(table["recovered"])  # no episode was disturbed
     write_reports({"benign": table}, tmp_path, command="test")
     saved = json.loads((tmp_path / "results.json").read_text())
     assert saved["protocols"]["benign"]["Seq"] == 1.0 and (tmp_path / "results.png").stat().st_size > 0
     assert "| Seq | 1.00 | 0.84 |" in markdown_table({"benign": table}, "test")
+
+
+def test_push_episodes_count_as_disturbed_and_the_experts_recoveries_as_recovered(tmp_path):
+    record_expert_episodes(tmp_path / "records", "pick", seeds=(3,), protocol={"disturbance": "push"})
+    table = score_records(tmp_path / "records", "push")
+    assert table["episodes"] == 1 and table["disturbed"] == 1.0 and table["recovered"] == table["success"] == 1.0
 
 
 def test_path_fidelity_against_the_expert_path():
