@@ -2,8 +2,9 @@
 #   lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/tabletop_pick --workers 2
 #   lerobot-train --config_path configs/train/lp_tabletop_pick.yaml
 # Any field can be overridden on the command line, e.g. --steps=2000 --policy.adaptive=true.
-# Every sampled frame trains on its whole episode (see LanguagePoliciesConfig), so one step of
-# batch 16 is 16 trajectory draws, as one LP step (Adam 1e-4, batch 16: the policy's preset).
+# Trained as LP's sub-tasks (each `subtask` row with its sentence and paraphrases), Adam 1e-3 and
+# batch 64: the settings of the pick_pour sub-task run in benchmarks/RESULTS.md. LP's own Adam 1e-4
+# (the policy's preset) left a 12-minute CPU run at 0 % pick success (RESULTS.md, Deb's comparison).
 dataset:
   repo_id: local/tabletop_pick
   root: data/tabletop_pick
@@ -15,6 +16,8 @@ policy:
   # pick demos are 41-60 steps: T = 96 keeps LP's length/T ratio (~0.5; LP: 109-168 of 350).
   # With the default T = 256 the time-averaged losses shrink ~5x against the attention loss.
   max_length: 96
+  train_on_subtasks: true
+  optimizer_lr: 0.001
 env:
   type: lang_tabletop
   task: pick
@@ -24,7 +27,7 @@ eval:
   use_async_envs: false
 env_eval_freq: 5000
 steps: 30000
-batch_size: 16
+batch_size: 64
 num_workers: 0
 save_freq: 5000
 log_freq: 100
