@@ -1,6 +1,6 @@
 """Teacher-forced next-command error of policy checkpoints on demo episodes, against "repeat the state".
 
-    .venv/bin/python benchmarks/next_command_error.py --root data/pick50_val --episodes 0 1 2 CKPT [CKPT ...]
+    .venv/bin/python benchmarks/next_command_error.py --root data/pick50_val --episodes 0,1,2 CKPT [CKPT ...]
 
 Each frame of the chosen episodes goes through the checkpoint's saved preprocessor,
 ``select_action`` (``reset()`` at every episode start, so recurrent state and frame buffers run as
@@ -49,11 +49,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("checkpoints", nargs="+")
     parser.add_argument("--root", required=True, help="a LeRobot dataset of demos (e.g. a held-out set)")
-    parser.add_argument("--episodes", type=int, nargs="+", default=[0, 1, 2])
+    parser.add_argument("--episodes", default="0,1,2", help="comma-separated episode indices (default 0,1,2)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     for ckpt in args.checkpoints:
-        print(json.dumps({"checkpoint": ckpt, **next_command_error(ckpt, args.root, args.episodes)}), flush=True)
+        print(json.dumps({"checkpoint": ckpt, **next_command_error(ckpt, args.root, [int(e) for e in args.episodes.split(",")])}), flush=True)
 
 
 if __name__ == "__main__":
