@@ -12,21 +12,28 @@ import json
 import torch
 
 
-def held_out_losses(ckpt: str, root: str, stride: int = 1) -> dict:
-    """{"frames": n, <each forward() info key>: mean over the scored frames}."""
+def load_checkpoint(ckpt: str, **policy_kwargs):
+    """(policy in eval mode, its saved preprocessor, postprocessor) of a ``pretrained_model`` folder."""
     from lerobot.configs import PreTrainedConfig
-    from lerobot.datasets.factory import resolve_delta_timestamps
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.policies import make_pre_post_processors
     from lerobot.policies.factory import get_policy_class
-    from lerobot.utils.collate import lerobot_collate_fn
 
     import lerobot_policy_lang  # noqa: F401  (registers our policy types)
 
-    meta = LeRobotDatasetMetadata("local/val", root=root)
     cfg = PreTrainedConfig.from_pretrained(ckpt)
-    policy = get_policy_class(cfg.type).from_pretrained(ckpt, dataset_meta=meta).eval()
-    pre, _ = make_pre_post_processors(policy.config, pretrained_path=ckpt)
+    policy = get_policy_class(cfg.type).from_pretrained(ckpt, **policy_kwargs).eval()
+    pre, post = make_pre_post_processors(policy.config, pretrained_path=ckpt)
+    return policy, pre, post
+
+
+def held_out_losses(ckpt: str, root: str, stride: int = 1) -> dict:
+    """{"frames": n, <each forward() info key>: mean over the scored frames}."""
+    from lerobot.datasets.factory import resolve_delta_timestamps
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+    from lerobot.utils.collate import lerobot_collate_fn
+
+    meta = LeRobotDatasetMetadata("local/val", root=root)
+    policy, pre, _ = load_checkpoint(ckpt, dataset_meta=meta)
     ds = LeRobotDataset("local/val", root=root, video_backend="pyav",
                         delta_timestamps=resolve_delta_timestamps(policy.config, meta))
     subset = torch.utils.data.Subset(ds, range(0, len(ds), stride))

@@ -16,18 +16,13 @@ import json
 import numpy as np
 import torch
 
+from fcvn_val_loss import load_checkpoint
+
 
 def next_command_error(ckpt: str, root: str, episodes: list[int]) -> dict:
-    from lerobot.configs import PreTrainedConfig
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
-    from lerobot.policies import make_pre_post_processors
-    from lerobot.policies.factory import get_policy_class
 
-    import lerobot_policy_lang  # noqa: F401  (registers our policy types)
-
-    cfg = PreTrainedConfig.from_pretrained(ckpt)
-    policy = get_policy_class(cfg.type).from_pretrained(ckpt).eval()
-    pre, post = make_pre_post_processors(policy.config, pretrained_path=ckpt)
+    policy, pre, post = load_checkpoint(ckpt)
     ds = LeRobotDataset("local/demos", root=root, video_backend="pyav", episodes=episodes)
     errors, hold, current = [], [], None
     for i in range(len(ds)):
@@ -41,7 +36,7 @@ def next_command_error(ckpt: str, root: str, episodes: list[int]) -> dict:
         target, state = frame["action"].numpy(), frame["observation.state"].numpy()
         errors.append(np.abs(action - target)[:6].mean())
         hold.append(np.abs(state - target)[:6].mean())
-    return {"type": cfg.type, "frames": len(errors), "policy_rad": round(float(np.mean(errors)), 4),
+    return {"type": policy.config.type, "frames": len(errors), "policy_rad": round(float(np.mean(errors)), 4),
             "repeat_state_rad": round(float(np.mean(hold)), 4)}
 
 

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import contextlib
 import json
-import logging
 import shlex
 import shutil
 from collections.abc import Iterator, Sequence
@@ -431,19 +430,17 @@ def _write_sidecar(root: Path, copy: Path, camera: str, library: SpriteLibrary, 
 
 @contextlib.contextmanager
 def _quiet_copy() -> Iterator[None]:
-    """While lerobot's tools copy the data: hide ``datasets``' per-file Map bars, and the torchcodec
-    traceback that ``add_features`` triggers by reopening the copy with the default video backend
-    (it falls back to pyav, which is what this module decodes with anyway)."""
+    """While lerobot's tools copy the data: hide ``datasets``' per-file Map bars (the torchcodec
+    probe that ``add_features`` triggers is shortened by :mod:`lerobot_lang.video_backend`)."""
     from datasets.utils import logging as datasets_logging
 
+    from lerobot_lang import video_backend
+
+    video_backend.install()
     enabled = datasets_logging.is_progress_bar_enabled()
-    backend_logger = logging.getLogger("lerobot.utils.import_utils")
-    level = backend_logger.level
     datasets_logging.disable_progress_bar()
-    backend_logger.setLevel(logging.ERROR)
     try:
         yield
     finally:
-        backend_logger.setLevel(level)
         if enabled:
             datasets_logging.enable_progress_bar()
