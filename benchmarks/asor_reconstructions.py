@@ -1,6 +1,6 @@
 """Reconstruction grids of trained ``tfa`` / ``asor_ia`` / ``asor_ea`` checkpoints (seed 001, Fig. 5.5).
 
-For a few frames of an ASOR-augmented dataset (``lerobot-lang augment asor``), each checkpoint's
+For a few frames of an ASOR-augmented dataset (``lerobot-lang augment asor-clutter``), each checkpoint's
 visual network encodes the clean demo frame O_D and its cluttered copy O_DA (same frame plus 1-2
 synthetic distractors) to the latent mean mu_z and decodes it with G. One PNG per checkpoint:
 
@@ -107,7 +107,7 @@ def load_batch(dataset, indices: list[int], camera_key: str) -> dict:
 def visual_outputs(policy, frame: torch.Tensor, task: torch.Tensor, class_ids: torch.Tensor,
                    objects: torch.Tensor) -> dict[str, torch.Tensor]:
     """Named (B, C, H, W) images of one input through the policy's visual network (latent mean, no sampling)."""
-    from lerobot_lang.policies.vaegan_mdn.task_codes import object_labels
+    from lerobot_lang.policies.common.vaegan.task_codes import object_labels
 
     mu, _ = policy.encode(frame, task)
     generated = policy.generator(mu)
@@ -124,7 +124,7 @@ def visual_outputs(policy, frame: torch.Tensor, task: torch.Tensor, class_ids: t
 
 
 def target_codes(batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-    from lerobot_lang.policies.vaegan_mdn.task_codes import target_class_ids, task_one_hot
+    from lerobot_lang.policies.common.vaegan.task_codes import target_class_ids, task_one_hot
 
     class_ids = target_class_ids(batch["task"], batch[OBJECTS])
     return class_ids, task_one_hot(class_ids)
@@ -201,7 +201,7 @@ def main(argv: list[str] | None = None) -> int:
         policy = load_policy(checkpoint)
         key = f"{policy.config.camera_key}_asor_da"
         if key not in dataset.meta.features:
-            fail(f"{args.root} has no feature {key!r} (make it with `lerobot-lang augment asor`)")
+            fail(f"{args.root} has no feature {key!r} (make it with `lerobot-lang augment asor-clutter`)")
         path = args.out_dir / f"{policy.name}_reconstructions.png"
         draw_grid(grid_rows(policy, load_batch(dataset, grid_indices, policy.config.camera_key)),
                   f"{policy.name}, step {checkpoint.resolve().parent.name} of {checkpoint.resolve().parents[2].name}",

@@ -31,7 +31,7 @@ from lerobot_lang.augment.asor import draw_episode  # noqa: E402
 from lerobot_lang.augment.compositing import composite, prepare_pastes, transformed_sprite  # noqa: E402
 from lerobot_lang.augment.sprites import load_sprite_folder  # noqa: E402
 
-ASOR_GRID = Path("/work/shared/fixtures/asor_objects_grid")
+ASOR_GRID = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "asor_objects_grid"  # ../shared of the repo
 SIDE = 128
 MAX_DIFFERENCE = 2  # grey levels allowed between the batched and the PIL streams
 

@@ -21,7 +21,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBS_OBJECTS
 from lerobot_lang.policies.rvlnbert import RVLNBertConfig, RVLNBertPolicy
 
 CAMERA = "observation.images.top"

@@ -20,7 +20,7 @@ import tempfile
 import time
 from pathlib import Path
 
-SAMPLE = Path("/work/shared/fixtures/languagepolicies_sample")
+SAMPLE = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "languagepolicies_sample"  # ../shared of the repo
 PAIR = ("0grm2RA9ZnK_1.json", "0grm2RA9ZnK_2.json")
 FULL_DATASET_FILES = 44_890
 

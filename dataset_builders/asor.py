@@ -36,7 +36,6 @@ file and field; nothing is written.
 
 from __future__ import annotations
 
-import argparse
 import csv
 import re
 import shlex
@@ -106,7 +105,9 @@ def build_asor(
     root = _source_root(src)
     demos, unannotated = find_demos(root)
     cameras = demo_cameras(root, demos[0])
-    from dataset_builders.writer import check_output_dir, read_episode_entries, write_dataset  # imports lerobot
+    from dataset_builders.writer import write_dataset  # imports lerobot
+    from lerobot_lang.publish import check_output_dir
+    from lerobot_lang.sidecar import read_episode_entries
 
     out = check_output_dir(out, overwrite)
     started = time.monotonic()
@@ -243,7 +244,7 @@ def demo_records(root: Path, demos: Sequence[Demo], cameras: Sequence[int], tole
 
 
 def demo_record(root: Path, demo: Demo, cameras: Sequence[int], tolerance: float | None, resize):
-    from lerobot_lang.envs.episode import EpisodeRecord  # lerobot_lang.envs imports lerobot
+    from lerobot_lang.envs.episode import EpisodeRecord
 
     if tuple(demo_cameras(root, demo)) != tuple(cameras):
         raise SourceError(f"{root / str(demo.task) / demo.dem / 'robot'}: cameras {demo_cameras(root, demo)} differ "
@@ -355,51 +356,3 @@ def read_images(paths: Sequence[str], resize: tuple[int, int] | None) -> np.ndar
         shape = image.shape
         frames.append(image[..., ::-1])
     return np.stack(frames)
-
-
-# ---------------------------------------------------------------- CLI
-
-
-ASOR_EXAMPLES = """\
-examples:
-  lerobot-lang build asor --src ~/asor_raw --out data/asor
-  lerobot-lang build asor --src ~/asor_raw --out data/asor_128 --resize 128x128 --fps 10 --overwrite
-
-Layout: SRC/<task>_task_annotation.csv, SRC/<task>/<dem>-joints.npy, SRC/<task>/<dem>/robot/camera-N/<t>.jpg.
-One episode per annotated demo; cameras become observation.images.camera_N. Each joint row takes the
-nearest image of each camera within --tolerance; rows lacking one are dropped, unmatched images ignored.
-"""
-
-
-def add_parser(sources) -> None:
-    from lerobot_lang.cli import parse_camera_size
-
-    parser = sources.add_parser(
-        "asor",
-        help="ASOR / Pay-Attention robot demos (jpg cameras + joints.npy + annotation csv)",
-        description="Convert ASOR's raw demonstrations (Abolghasemi & Boloni) into one LeRobot dataset.",
-        epilog=ASOR_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--src", required=True, type=Path, metavar="DIR", help="the ASOR dataset root")
-    parser.add_argument("--out", required=True, type=Path, metavar="OUT", help="dataset directory to create")
-    parser.add_argument("--fps", type=int, default=DEFAULT_FPS, metavar="HZ", help=f"frame rate (default {DEFAULT_FPS})")
-    parser.add_argument("--tolerance", type=float, metavar="DT",
-                        help="max |image - joint row| timestamp gap (default: half the median joint-row spacing)")
-    parser.add_argument("--resize", type=parse_camera_size, metavar="HxW", help="resize every image (default: keep)")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out once done")
-    parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
-    parser.set_defaults(run=run_build)
-
-
-def run_build(args) -> int:
-    from lerobot_lang.cli import UsageError
-
-    try:
-        report = build_asor(args.src, args.out, fps=args.fps, tolerance=args.tolerance, resize=args.resize,
-                            overwrite=args.overwrite, repo_id=args.repo_id)  # fmt: skip
-    except (SourceError, FileExistsError) as error:
-        raise UsageError(error) from error
-    print(report.summary())
-    return 0
-

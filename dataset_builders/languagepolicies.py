@@ -21,8 +21,8 @@ Per episode:
   if it is missing, counted as unpaired).
 * The one image LP captured at sub-task start (320x569 BGR) is NOT a per-frame video: it is stored
   once, as an RGB PNG (lossless), with the planned ``trajectory`` (for LP's MAE metric) and the full
-  32-d ``state/raw`` as ``.npy`` files, under ``meta/lerobot_lang/episode_files/<file path without
-  .json>/{image.png,trajectory.npy,state_raw.npy}``; ``info["files"]`` gives the dataset-relative
+  32-d ``state/raw`` as ``.npy`` files, among the sidecar's episode files (``<file path without
+  .json>/{image.png,trajectory.npy,state_raw.npy}``, :func:`lerobot_lang.sidecar.episode_file`); ``info["files"]`` gives the dataset-relative
   paths. The scene's object table (``ints``/``floats``: LP id, class id, kind, colour, size, shape,
   x, y, yaw in the robot frame) is in ``info["objects"]``.
 * ``voice`` is parsed with our parser (:func:`~lerobot_lang.language.parser.parse_command`); a
@@ -36,7 +36,7 @@ defaults to 20, the control rate DESIGN.md states for LP's scene and our sim.
 Safety: JSON is parsed as data, ``.npy`` is read with ``allow_pickle=False`` and nothing else is
 loaded. A pickle file (``*.pkl``, e.g. LP's ``normalization_v2.pkl``) in ``--src`` stops the build
 unless ``--allow-pickle`` is given, because unpickling runs code; with it, ``normalization_v2.pkl``
-(min/max of the 7 training columns) is read into ``build.json`` and other pickles are skipped.
+(min/max of the 7 training columns) is read into the build record and other pickles are skipped.
 Symlinks that resolve outside ``--src`` are refused; symlinked folders are not followed.
 
 Bad input (malformed JSON, a missing or ill-shaped field, NaN, an empty or non-ASCII sentence, a
@@ -45,7 +45,6 @@ wrong image size, ...) stops the build with one line naming the file and field; 
 
 from __future__ import annotations
 
-import argparse
 import functools
 import io
 import json
@@ -60,6 +59,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang import sidecar
+from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import ObjectSpec, object_from_class_id
 from lerobot_lang.language.sentences import TaskSpec
 
@@ -74,7 +75,6 @@ LITTLE_BELOW_DEGREES = 150  # voice.py: amount < 150 -> "little"
 CUP_CLASS_OFFSET = 20
 NORMALIZATION_FILE = "normalization_v2.pkl"
 PICKLE_SUFFIXES = (".pkl", ".pickle")
-MAX_WARNINGS_SHOWN = 20
 FEATURES = {
     "observation.state": {"dtype": "float32", "shape": (7,), "names": ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]},
     "action": {"dtype": "float32", "shape": (7,), "names": ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]},
@@ -86,7 +86,7 @@ FEATURES = {
 }
 
 
-class SourceError(ValueError):
+class SourceError(InputError):
     """A source file is unusable: the message names the file and the field."""
 
 
@@ -160,7 +160,9 @@ def build_languagepolicies(
             f"{NORMALIZATION_FILE} (other pickles are then skipped)"
         )
     normalization = read_normalization(scan.normalization) if scan.normalization and allow_pickle else None
-    from dataset_builders.writer import check_output_dir, read_episode_entries, write_sharded  # imports lerobot
+    from dataset_builders.writer import write_sharded  # imports lerobot
+    from lerobot_lang.publish import check_output_dir
+    from lerobot_lang.sidecar import read_episode_entries
 
     out = check_output_dir(out, overwrite)
     started = time.monotonic()
@@ -261,8 +263,8 @@ def read_normalization(path: Path) -> dict:
 
 def subtask_record(source: SubtaskFile):
     """Read, check and convert one sub-task file (raises :class:`SourceError` naming file and field)."""
-    from dataset_builders.writer import EPISODE_FILES_DIR, RecordWithFiles
-    from lerobot_lang.envs.episode import Subtask  # lerobot_lang.envs imports lerobot: not at --help time
+    from dataset_builders.writer import RecordWithFiles
+    from lerobot_lang.envs.episode import Subtask
 
     data = load_json(source.path)
     voice = check_sentence(data, source)
@@ -299,7 +301,7 @@ def subtask_record(source: SubtaskFile):
             "amount_degrees": data["amount"],
             "objects": object_table(data, scene),
             "image_shape": list(IMAGE_SHAPE),
-            "files": {Path(name).stem: (EPISODE_FILES_DIR / name).as_posix() for name in files},
+            "files": {Path(name).stem: sidecar.episode_file(Path(), name).as_posix() for name in files},  # from root
             "last_action": "the last frame's action is its own state",
             "warnings": sentence_warnings(voice, scene, spec, source),
         },
@@ -507,58 +509,3 @@ def _as_tuple(kinds) -> tuple:
 def _kind_names(kinds) -> str:
     names = {int: "an integer", float: "a number", str: "a string", list: "a list", dict: "an object"}
     return " or ".join(names.get(k, k.__name__) for k in _as_tuple(kinds))
-
-
-# ---------------------------------------------------------------- CLI
-
-
-LP_EXAMPLES = """\
-examples:
-  lerobot-lang build languagepolicies --src /work/shared/fixtures/languagepolicies_sample --out data/lp_sample
-  lerobot-lang build languagepolicies --src ~/lp_raw_json --out data/lp_full --workers 2 --overwrite
-  lerobot-lang build languagepolicies --src ~/lp_gdrive --out data/lp --allow-pickle   # reads normalization_v2.pkl
-
-Each <scene>_1.json (pick) / <scene>_2.json (pour) becomes one episode: state/action from state/raw
-columns [0..5, 30] (action = next state; the last frame holds), task = voice, the one image as a PNG
-under meta/lerobot_lang/episode_files/ (not a per-frame video), the plan and object table in the
-sidecar. Sentences our parser reads differently from the recorded target are counted as warnings.
-"""
-
-
-def add_parser(sources) -> None:
-    parser = sources.add_parser(
-        "languagepolicies",
-        help="LanguagePolicies raw demonstration JSON (one episode per sub-task file)",
-        description="Convert LanguagePolicies' raw sub-task JSON files (Stepputtis et al. 2020) into one LeRobot "
-        "dataset with lerobot's language columns.",
-        epilog=LP_EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
-    parser.add_argument("--src", required=True, type=Path, metavar="DIR", help="folder (tree) of <scene>_<1|2>.json files")
-    parser.add_argument("--out", required=True, type=Path, metavar="OUT", help="dataset directory to create")
-    parser.add_argument("--fps", type=int, default=DEFAULT_FPS, metavar="HZ",
-                        help=f"frames per second of state/raw (default {DEFAULT_FPS}, LP's control rate)")
-    parser.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes (default 1)")
-    parser.add_argument("--allow-pickle", action="store_true",
-                        help=f"allow reading {NORMALIZATION_FILE} (unpickling can run code: trusted data only)")
-    parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out once done")
-    parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
-    parser.set_defaults(run=run_build)
-
-
-def run_build(args) -> int:
-    from lerobot_lang.cli import UsageError
-
-    try:
-        report = build_languagepolicies(
-            args.src, args.out, fps=args.fps, workers=args.workers, overwrite=args.overwrite,
-            allow_pickle=args.allow_pickle, repo_id=args.repo_id,
-        )  # fmt: skip
-    except (SourceError, FileExistsError) as error:
-        raise UsageError(error) from error
-    for warning in report.warnings[:MAX_WARNINGS_SHOWN]:
-        print(f"warning: {warning}")
-    if len(report.warnings) > MAX_WARNINGS_SHOWN:
-        print(f"... and {len(report.warnings) - MAX_WARNINGS_SHOWN} more warnings (info.warnings in episodes.jsonl)")
-    print(report.summary())
-    return 0

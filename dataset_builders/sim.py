@@ -4,7 +4,7 @@ Only successful demos are kept. Episode ``i`` draws expert seeds ``expert_seed(s
 ``expert_seed(seed, i, 1)``, ... until the expert succeeds, so an episode depends only on
 ``(seed, i)``: the dataset is the same for any ``workers``. Each shard of ``n`` episodes may spend
 ``ATTEMPTS_PER_EPISODE * n`` expert rollouts before the build gives up. Each episode's expert seed
-and attempt count are kept in its ``info`` (``meta/lerobot_lang/episodes.jsonl``).
+and attempt count are kept in its ``info`` (its task-spec entry in the sidecar).
 """
 
 from __future__ import annotations
@@ -19,9 +19,9 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_lang.envs import ENV_FPS, TASKS
 from lerobot_lang.envs.episode import EpisodeRecord
-from lerobot_lang.envs.protocols import Protocol
+from lerobot_lang.errors import Failure, InputError
+from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 
 ATTEMPTS_PER_EPISODE = 5
 CAMERA_SIDE_RANGE = (16, 1024)
@@ -29,11 +29,11 @@ EpisodeSource = Callable[..., EpisodeRecord]
 """``source(task, seed, camera_size=(h, w), protocol=Protocol) -> EpisodeRecord``, like ``collect_episode``."""
 
 
-class BuildInputError(ValueError):
+class BuildInputError(InputError):
     """A builder argument is invalid; nothing has been written."""
 
 
-class ExpertGaveUp(RuntimeError):
+class ExpertGaveUp(Failure):
     """The expert failed too often to produce the requested number of demos."""
 
 
@@ -79,7 +79,9 @@ def build_sim(
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
     _check_sim_args(task, episodes, seed, workers, camera_size, protocol)
-    from dataset_builders.writer import check_output_dir, read_episode_entries, write_sharded  # imports torch: slow
+    from dataset_builders.writer import write_sharded  # imports torch: slow
+    from lerobot_lang.publish import check_output_dir
+    from lerobot_lang.sidecar import read_episode_entries
 
     out = check_output_dir(out, overwrite)
     started = time.monotonic()
@@ -92,7 +94,7 @@ def build_sim(
         out,
         workers=workers,
         repo_id=repo_id or f"local/{out.name}",
-        fps=ENV_FPS,
+        fps=CONTROL_HZ,
         build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol),
         overwrite=overwrite,
         build_info={

@@ -1,23 +1,11 @@
 """The one writer every dataset builder shares: EpisodeRecords -> one LeRobot v3.0 dataset.
 
-What a build leaves at OUT (everything but ``meta/lerobot_lang/`` is lerobot's own layout)::
-
-    meta/info.json, stats.json, tasks.parquet, episodes/...   lerobot metadata
-    data/chunk-*/file-*.parquet      frames + lerobot's language_persistent / language_events columns
-    videos/observation.images.<cam>/chunk-*/file-*.mp4
-    meta/lerobot_lang/episodes.jsonl one JSON object per episode, in episode order (the task spec):
-        {"episode_index", "length", "task", "spec", "success", "task_aug",
-         "subtasks": [{"start", "end", "text"}], "interjections": [{"frame", "text"}], "info"}
-    meta/lerobot_lang/build.json     {"command", "repo_id", "fps", "robot_type", "total_episodes",
-                                      "total_frames", "versions", ...builder params}
-    meta/lerobot_lang/episode_files/ files stored once per episode, not per frame (a
-                                     :class:`RecordWithFiles`' ``files``, e.g. LanguagePolicies' single
-                                     image); the builder says in the episode's ``info`` which are whose
-
-Why a sidecar for the task spec: ``meta/info.json`` is parsed into lerobot's ``DatasetInfo``, which
-drops unknown keys, and ``meta/episodes`` parquet files are rewritten (unknown columns lost) by
-``aggregate_datasets`` and ``lerobot-edit-dataset``. A file under ``meta/`` travels with the dataset
-(``push_to_hub`` uploads the whole folder); lerobot's edit tools do not copy or renumber it.
+What a build leaves at OUT: lerobot's own layout (``meta/info.json``, ``stats.json``,
+``tasks.parquet``, ``episodes/``; ``data/chunk-*/file-*.parquet`` with the frames and lerobot's
+``language_persistent`` / ``language_events`` columns; ``videos/observation.images.<cam>/...``), plus
+our sidecar with one task-spec entry per episode, the build record and the files stored once per
+episode (a :class:`RecordWithFiles`' ``files``, e.g. LanguagePolicies' single image). The sidecar's
+layout, and why it is a sidecar, is :mod:`lerobot_lang.sidecar`'s business.
 
 lerobot 0.6.1 edit tools on these datasets: ``info`` and ``remove_feature`` work; ``delete_episodes``,
 ``split`` and ``merge`` fail on any >=2-D numeric feature such as ``observation.objects`` (6,5)
@@ -59,7 +47,6 @@ import itertools
 import json
 import os
 import platform
-import shutil
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
 from concurrent.futures import ProcessPoolExecutor
@@ -82,7 +69,9 @@ from lerobot.datasets.io_utils import load_info, write_table_one_row_group_per_e
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from lerobot_lang import sidecar
 from lerobot_lang.envs.episode import EpisodeRecord
+from lerobot_lang.publish import prepare_output, publish, workspace_for
 
 DEFAULT_ROBOT_TYPE = "ur5_lang_tabletop"
 AV1_MIN_HEIGHT = 32
@@ -90,10 +79,6 @@ MAX_EPISODE_FRAMES = 100_000  # the streaming encoder's queue size: no episode m
 STATE_NAMES = ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]
 OBJECT_FIELDS = ["class_id", "ymin", "xmin", "ymax", "xmax"]
 IMAGE_PREFIX = "observation.images."
-SIDECAR_DIR = Path("meta/lerobot_lang")
-EPISODES_FILE = SIDECAR_DIR / "episodes.jsonl"
-EPISODE_FILES_DIR = SIDECAR_DIR / "episode_files"
-BUILD_FILE = SIDECAR_DIR / "build.json"
 VERSIONED_PACKAGES = ("lerobot_policy_lang", "lerobot", "mujoco", "numpy", "torch", "av", "pyarrow")
 RecordsFactory = Callable[[Sequence[int]], Iterable[EpisodeRecord]]
 MERGE_BARS = ("Validate all meta data:", "Copy data and videos:")  # aggregate_datasets' tqdm bars
@@ -112,7 +97,7 @@ class _WriteOptions:
 
 @dataclass
 class RecordWithFiles(EpisodeRecord):
-    """An :class:`EpisodeRecord` plus files stored once for the episode under ``EPISODE_FILES_DIR``.
+    """An :class:`EpisodeRecord` plus files stored once for the episode in the sidecar's ``episode_files/`` folder.
 
     ``files`` maps a relative POSIX path (unique in the dataset, no ``..``) to the file's bytes.
     """
@@ -141,18 +126,6 @@ def default_video_codec(features: dict) -> str:
     return "h264" if any(height < AV1_MIN_HEIGHT for height in heights) else "libsvtav1"
 
 
-def check_output_dir(out: Path, overwrite: bool) -> Path:
-    """Return ``out`` resolved, or raise if a build may not write there."""
-    out = Path(out).expanduser().resolve()
-    if out.exists() and not out.is_dir():
-        raise FileExistsError(f"output path {out} exists and is not a directory")
-    if out.exists() and not overwrite:
-        raise FileExistsError(f"output directory {out} already exists (use overwrite=True / --overwrite to replace it)")
-    if out.exists() and any(out.iterdir()) and not (out / "meta" / "info.json").is_file():
-        raise FileExistsError(f"refusing to overwrite {out}: it is not empty and not a LeRobot dataset")
-    return out
-
-
 def write_dataset(
     records: Iterable[EpisodeRecord],
     out: Path,
@@ -169,16 +142,16 @@ def write_dataset(
     """Write ``records`` (in order: episode i = i-th record) as one LeRobot dataset at ``out``.
 
     ``features`` defaults to :func:`features_from_record` of the first record; ``video_codec`` to
-    :func:`default_video_codec`. ``build_info`` is merged into ``meta/lerobot_lang/build.json``.
+    :func:`default_video_codec`. ``build_info`` is merged into the sidecar's build record.
     Returns the resolved ``out``.
     """
-    out = _prepare_output(out, overwrite)
+    out = prepare_output(out, overwrite)
     options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
-    with _quiet_build(), _build_workspace(out) as workspace:
+    with _quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
         entries = _write_frames(records, dataset, options)
         _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
-        _publish(dataset, out, workspace, overwrite)
+        publish(dataset, out, workspace, overwrite)
     return out
 
 
@@ -221,28 +194,16 @@ def write_sharded(
             video_codec=video_codec,
             build_info=build_info,
         )
-    out = _prepare_output(out, overwrite)
+    out = prepare_output(out, overwrite)
     options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
-    with _quiet_build(), _build_workspace(out) as workspace:
+    with _quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
         shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
         _merge_shards(shard_roots, dataset, repo_id)
         _merge_episode_files(shard_roots, dataset)
         _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
-        _publish(dataset, out, workspace, overwrite)
+        publish(dataset, out, workspace, overwrite)
     return out
-
-
-def read_episode_entries(root: Path) -> list[dict]:
-    """The per-episode task-spec entries of the dataset at ``root`` (see the module docstring)."""
-    path = Path(root) / EPISODES_FILE
-    with path.open(encoding="utf-8") as f:
-        return [json.loads(line) for line in f if line.strip()]
-
-
-def read_build_info(root: Path) -> dict:
-    """The ``meta/lerobot_lang/build.json`` of the dataset at ``root``."""
-    return json.loads((Path(root) / BUILD_FILE).read_text(encoding="utf-8"))
 
 
 # ---------------------------------------------------------------- frames
@@ -377,12 +338,12 @@ def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord) -> None:
 
 
 def _write_episode_files(root: Path, record: EpisodeRecord, index: int) -> None:
-    """Write a :class:`RecordWithFiles`' files under ``root/EPISODE_FILES_DIR`` (never overwriting one)."""
+    """Write a :class:`RecordWithFiles`' files into the sidecar's ``episode_files/`` (never overwriting one)."""
     for name, data in getattr(record, "files", {}).items():
-        parts = Path(name).parts
-        if not parts or Path(name).is_absolute() or ".." in parts:
-            raise ValueError(f"episode {index}: episode file name {name!r} must be a relative path without '..'")
-        path = root / EPISODE_FILES_DIR / name
+        try:
+            path = sidecar.episode_file(root, name)
+        except sidecar.SidecarError as error:
+            raise ValueError(f"episode {index}: {error}") from None
         if path.exists():
             raise ValueError(f"episode {index}: two episodes have the episode file {name!r}")
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -485,9 +446,9 @@ def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
 def _merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:
     """Move each shard's episode files into the merged dataset (``aggregate_datasets`` skips them)."""
     for shard in shard_roots:
-        source = shard / EPISODE_FILES_DIR
+        source = sidecar.episode_files_dir(shard)
         for path in sorted(p for p in source.rglob("*") if p.is_file()) if source.is_dir() else []:
-            target = dataset / EPISODE_FILES_DIR / path.relative_to(source)
+            target = sidecar.episode_files_dir(dataset) / path.relative_to(source)
             if target.exists():
                 raise ValueError(f"two episodes have the episode file {path.relative_to(source).as_posix()!r}")
             target.parent.mkdir(parents=True, exist_ok=True)
@@ -514,10 +475,8 @@ def _rewrite_data_files(root: Path, transform: Callable[[pa.Table], pa.Table]) -
 
 def _finish_dataset(dataset: Path, entries: list[dict], workspace: Path, build: dict) -> None:
     """Write the sidecar files and lerobot's language columns into the finished frames."""
-    (dataset / SIDECAR_DIR).mkdir(parents=True, exist_ok=True)  # episode files may be there already
-    lines = "".join(json.dumps(entry, sort_keys=True, ensure_ascii=False) + "\n" for entry in entries)
-    (dataset / EPISODES_FILE).write_text(lines, encoding="utf-8")
-    (dataset / BUILD_FILE).write_text(json.dumps(build, indent=2, sort_keys=True) + "\n", encoding="utf-8")
+    sidecar.write_episode_entries(dataset, entries)
+    sidecar.write_build(dataset, build)
     _write_language_columns(dataset, entries, workspace / "language_staging")
 
 
@@ -586,62 +545,3 @@ def _versions() -> dict:
         with contextlib.suppress(importlib.metadata.PackageNotFoundError):
             versions[name] = importlib.metadata.version(name)
     return versions
-
-
-# ---------------------------------------------------------------- atomic output
-
-
-def _prepare_output(out: Path, overwrite: bool) -> Path:
-    """Clean up after dead builds into ``out``, then check that this build may write it."""
-    out = Path(out).expanduser().resolve()
-    if out.parent.is_dir():
-        _remove_stale_workspaces(out)
-    return check_output_dir(out, overwrite)
-
-
-@contextlib.contextmanager
-def _build_workspace(out: Path) -> Iterator[Path]:
-    """A fresh ``.<name>.partial-<pid>`` folder next to ``out``, removed when the build ends."""
-    out.parent.mkdir(parents=True, exist_ok=True)
-    workspace = out.parent / f".{out.name}.partial-{os.getpid()}"
-    shutil.rmtree(workspace, ignore_errors=True)
-    workspace.mkdir()
-    try:
-        yield workspace
-    finally:
-        shutil.rmtree(workspace, ignore_errors=True)
-
-
-def _remove_stale_workspaces(out: Path) -> None:
-    """Delete the workspaces of dead builds into ``out``; restore a dataset one had moved aside."""
-    for workspace in out.parent.glob(f".{out.name}.partial-*"):
-        pid = workspace.name.rpartition("-")[2]
-        if not pid.isdigit() or _process_alive(int(pid)):
-            continue
-        previous = workspace / "previous"
-        if previous.is_dir() and not out.exists():
-            os.rename(previous, out)
-        shutil.rmtree(workspace)
-
-
-def _process_alive(pid: int) -> bool:
-    try:
-        os.kill(pid, 0)
-    except ProcessLookupError:
-        return False
-    except PermissionError:
-        return True
-    return True
-
-
-def _publish(dataset: Path, out: Path, workspace: Path, overwrite: bool) -> None:
-    """Check the finished ``dataset`` (``lerobot-lang check``: schema, episodes, values, language
-    columns, video decoding, task specs), then move it to ``out``; an old ``out`` is moved aside
-    into ``workspace`` first. A failed check raises ``DatasetCheckFailed`` and publishes nothing."""
-    from lerobot_lang.check import check_before_publish
-
-    check_before_publish(dataset, out)
-    if out.exists():
-        check_output_dir(out, overwrite)  # it may have appeared while we were building
-        os.rename(out, workspace / "previous")
-    os.rename(dataset, out)

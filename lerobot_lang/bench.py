@@ -23,20 +23,10 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_lang.envs.reward_shaping import tcp_path_of
+from lerobot_lang.errors import SubprocessFailed, last_error_line
 from lerobot_lang.metrics import LP_PAPER, METRICS, from_env_infos, lp_table
+from lerobot_lang.tasks import bench_protocol, env_args
 
-PROTOCOLS: dict[str, list[str]] = {
-    "benign": [],
-    "heldout": ["--env.vocabulary=heldout"],
-    "illumination": ["--env.illumination=true"],
-    "disturbance": ["--env.disturbance=move"],
-    "interjection": ["--env.interjection=true"],
-    "clutter": ["--env.clutter=2"],
-    "push": ["--env.disturbance=push"],
-}
-PROTOCOL_OF = {"benign": {}, "heldout": {"vocabulary": "heldout"}, "illumination": {"illumination": True},
-               "disturbance": {"disturbance": "move"}, "interjection": {"interjection": True}, "clutter": {"clutter": 2},
-               "push": {"disturbance": "push"}}
 # LP's generalisation numbers (facts §1.9): Seq on new users' sentences, task completion under lighting.
 PAPER_BY_PROTOCOL = {"benign": LP_PAPER, "heldout": {"Seq": 0.64, "Pour": 0.69, "Pick": 0.93}, "illumination": {"Seq": 0.62}}
 EVAL_SEED = 100_000  # test scenes: far from the builder's hashed expert seeds
@@ -47,7 +37,7 @@ def eval_command(policy: Path, protocol: str, task: str, episodes: int, batch_si
     bin_dir = Path(sys.executable).parent
     return [str(bin_dir / "lerobot-eval"), f"--policy.path={policy}", "--policy.device=cpu", *policy_args,
             "--env.type=lang_tabletop", f"--env.task={task}", f"--env.record_dir={out / 'records'}",
-            *(subtask_command_args(policy) if subtask_commands else []), *PROTOCOLS[protocol],
+            *(subtask_command_args(policy) if subtask_commands else []), *env_args(protocol),
             f"--eval.n_episodes={episodes}", f"--eval.batch_size={batch_size}", f"--seed={EVAL_SEED}",
             f"--output_dir={out / 'eval'}"]
 
@@ -62,18 +52,18 @@ def run_protocol(policy: Path, protocol: str, task: str, episodes: int, batch_si
                  policy_args: list[str], subtask_commands: bool = False) -> None:
     cmd = eval_command(policy, protocol, task, episodes, batch_size, out, policy_args, subtask_commands)
     result = subprocess.run(cmd, capture_output=True, text=True)
-    (out / "lerobot_eval.log").write_text(result.stdout + result.stderr)
+    log = out / "lerobot_eval.log"
+    log.write_text(result.stdout + result.stderr)
     if result.returncode != 0:
-        raise RuntimeError(f"lerobot-eval failed for protocol {protocol!r} (log: {out / 'lerobot_eval.log'}):\n"
-                           + result.stderr[-2000:])
+        raise SubprocessFailed(f"lerobot-eval (protocol {protocol})", result.returncode, log,
+                               last_error_line(result.stderr))
 
 
-def expert_plan(task: str, seed: int, protocol: dict) -> dict[str, np.ndarray]:
+def expert_plan(task: str, seed: int, protocol: str) -> dict[str, np.ndarray]:
     """The scripted expert's joint targets on the same scene, per LP phase (LP's planned trajectory)."""
-    from lerobot_lang.envs.protocols import Protocol
     from lerobot_lang.envs.rollout import collect_episode
 
-    rec = collect_episode(task, seed, camera_size=(32, 32), protocol=Protocol(**protocol))
+    rec = collect_episode(task, seed, camera_size=(32, 32), protocol=bench_protocol(protocol))
     joints = rec.frames["action"][:, :6]
     tcp = {"tcp": tcp_path_of(rec.frames["observation.state"])}
     if task != "pick_pour":
@@ -104,7 +94,7 @@ def score_records(record_dir: Path, protocol: str) -> dict:
     episodes = read_episodes(record_dir)
     results, fidelity = [], []
     for ep in episodes:
-        plan = expert_plan(ep["task"], ep["seed"], PROTOCOL_OF[protocol])
+        plan = expert_plan(ep["task"], ep["seed"], protocol)
         results += interactions(ep, plan)
         fidelity.append(path_fidelity(ep, plan["tcp"]))
     table = lp_table(results)

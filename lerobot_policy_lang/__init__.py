@@ -8,7 +8,8 @@ from lerobot_lang import video_backend
 
 video_backend.install()  # one line instead of torchcodec's traceback on machines without FFmpeg
 
-import lerobot_lang.envs  # noqa: E402, F401  registers --env.type=lang_tabletop and the gym id
+import lerobot_lang.envs  # noqa: E402, F401  registers the gym id
+import lerobot_lang.envs.configs  # noqa: E402, F401  registers --env.type=lang_tabletop
 import lerobot_lang.policies.languagepolicies  # noqa: E402, F401  registers --policy.type=languagepolicies
 import lerobot_lang.policies.fcvn  # noqa: E402, F401  registers --policy.type=fcvn
 import lerobot_lang.policies.rvlnbert  # noqa: E402, F401  registers --policy.type=rvlnbert

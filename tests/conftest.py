@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask
-from lerobot_lang.envs.protocols import Protocol
+from lerobot_lang.tasks import Protocol
 
 _session_dir: Path | None = None
 

@@ -11,7 +11,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from PIL import Image
 
 from dataset_builders.sim import build_sim
-from dataset_builders.writer import read_episode_entries
+from lerobot_lang.sidecar import read_episode_entries
 from lerobot_lang.augment.asor import read_asor_info
 from lerobot_lang.augment.sim_render import object_spec_of, sprite_labels
 from lerobot_lang.augment.sprites import ASOR_OBJECT_MAP

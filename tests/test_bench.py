@@ -84,8 +84,11 @@ def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
     assert verify.returncode == 0, verify.stderr
 
 
-def test_the_cli_offers_exactly_the_benchs_protocols():
-    from lerobot_lang.bench import PROTOCOL_OF, PROTOCOLS
-    from lerobot_lang.cli import BENCH_PROTOCOLS
+def test_the_bench_presets_are_valid_env_protocols():
+    from lerobot_lang.envs.configs import LangTabletopEnvConfig
+    from lerobot_lang.tasks import BENCH_PROTOCOLS, bench_protocol, env_args
 
-    assert set(BENCH_PROTOCOLS) == set(PROTOCOLS) == set(PROTOCOL_OF)
+    for name, overrides in BENCH_PROTOCOLS.items():
+        config = LangTabletopEnvConfig(task="pick", **overrides)
+        assert config.protocol == bench_protocol(name)
+        assert [arg.split("=")[0].removeprefix("--env.") for arg in env_args(name)] == list(overrides)

@@ -12,7 +12,7 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.asor import STATE_ORDER, match_images
-from dataset_builders.writer import read_build_info, read_episode_entries
+from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
 
 BIN = Path(sys.executable).parent
@@ -107,7 +107,7 @@ def test_episodes_cameras_and_tasks(built):
     entries = read_episode_entries(built)
     assert [(e["info"]["asor_task"], e["info"]["demo"], e["task"]) for e in entries] == expected_episodes()
     assert entries[3]["spec"]["action"] == "push" and entries[3]["spec"]["target"] == {"kind": "box", "color": "blue"}
-    assert read_build_info(built)["cameras"] == [1, 2]
+    assert read_build(built)["cameras"] == [1, 2]
 
 
 def test_state_and_action_come_from_the_npy(built, asor_src):

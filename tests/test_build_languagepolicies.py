@@ -15,7 +15,7 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.languagepolicies import STATE_COLUMNS
-from dataset_builders.writer import read_build_info, read_episode_entries
+from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
 
 SAMPLE = Path("/work/shared/fixtures/languagepolicies_sample")
@@ -120,7 +120,7 @@ def test_pickle_is_refused_unless_allowed(tmp_path, capsys):
     assert not (tmp_path / "ds").exists()
     code, out, _ = run_cli(["build", "languagepolicies", "--src", src, "--out", tmp_path / "ds", "--allow-pickle"], capsys)
     assert code == 0 and "1 without their pick/pour partner" in out
-    assert read_build_info(tmp_path / "ds")["normalization"] == {"min": [-1.0] * 7, "max": [2.0] * 7}
+    assert read_build(tmp_path / "ds")["normalization"] == {"min": [-1.0] * 7, "max": [2.0] * 7}
 
 
 def test_sentence_the_parser_reads_differently_is_a_counted_warning(raw, tmp_path, capsys):
@@ -130,7 +130,7 @@ def test_sentence_the_parser_reads_differently_is_a_counted_warning(raw, tmp_pat
     code, out, _ = run_cli(["build", "languagepolicies", "--src", src, "--out", tmp_path / "ds", "--fps", "10"], capsys)
     assert code == 0 and "1 sentence warnings" in out
     assert "warning: s_1.json: field 'voice' 'lift the red cup': our parser cannot read it" in out
-    assert read_build_info(tmp_path / "ds")["fps"] == 10
+    assert read_build(tmp_path / "ds")["fps"] == 10
 
 
 def test_lerobot_edit_dataset_info_reads_it(built):

@@ -188,7 +188,7 @@ def test_interjection_events_need_their_speech_atom(tmp_path, capsys):
     from conftest import fake_episode
 
     from dataset_builders.sim import build_sim
-    from lerobot_lang.envs.protocols import Protocol
+    from lerobot_lang.tasks import Protocol
 
     root = build_sim("pick", 2, 0, tmp_path / "ds", protocol=Protocol(interjection=True), episode_source=fake_episode,
                      camera_size=(16, 16)).out
@@ -202,3 +202,45 @@ def test_interjection_events_need_their_speech_atom(tmp_path, capsys):
     rewrite_column(root / DATA_FILE, "language_events", drop_speech)
     code, report = check_json(root, capsys)
     assert code == 1 and any("has no paired speech atom" in f["message"] for f in errors_of(report, "language"))
+
+
+def test_checks_subset_runs_only_those_families(copy, capsys):
+    corrupt_nan_action(copy)  # a values error: not seen when only schema runs
+    code, out, _ = run_cli(["check", "--root", copy, "--json", "--checks", "schema, episodes"], capsys)
+    report = json.loads(out)
+    assert code == 0 and report["ok"] and report["checks_run"] == ["metadata", "schema", "episodes"]
+    assert {f["check"] for f in report["findings"]} <= {"metadata", "schema", "episodes"}
+    code, out, _ = run_cli(["check", "--root", copy, "--checks", "values"], capsys)
+    assert code == 1 and "checks: metadata, values\n" in out and "NaN or inf" in out
+    report = check_dataset(copy, progress=False, checks=["task_spec", "metadata"])
+    assert report.ok and report.checks_run == ["metadata", "task_spec"]
+
+
+def test_checks_with_no_videos_notes_the_skip(dataset, capsys):
+    code, out, _ = run_cli(["check", "--root", dataset, "--json", "--checks", "videos", "--no-videos"], capsys)
+    report = json.loads(out)
+    assert code == 0 and report["checks_run"] == ["metadata"]
+    videos = [f["message"] for f in report["findings"] if f["check"] == "videos"]
+    assert videos == ["skipped (videos=False / --no-videos)"]
+
+
+@pytest.mark.parametrize("checks", ["schema,bogus", ",", "Values"])
+def test_unknown_check_is_a_usage_error(checks, dataset, capsys):
+    code, out, err = run_cli(["check", "--root", dataset, "--checks", checks], capsys)
+    assert code == 2 and out == "" and err.count("\n") == 1 and "--checks" in err
+    assert "metadata, schema, episodes, values, language, videos, task_spec" in err
+
+
+def test_errors_are_lerobot_lang_errors(dataset, tmp_path):
+    from lerobot_lang.check import CheckInputError, CheckReport, DatasetCheckFailed, Finding
+    from lerobot_lang.errors import EXIT_FAILED, Failure, InputError
+
+    with pytest.raises(InputError):
+        check_dataset(tmp_path / "nothing")
+    with pytest.raises(CheckInputError, match="choose from metadata"):
+        check_dataset(dataset, checks=["nope"])
+    report = CheckReport(root=dataset, repo_id="local/pick", checks_run=["metadata"],
+                         findings=[Finding("metadata", "error", "meta/info.json", "", "broken")])
+    error = DatasetCheckFailed(report, tmp_path / "out")
+    assert isinstance(error, Failure) and error.exit_code == EXIT_FAILED and error.report is report
+    assert "\n" not in str(error) and "nothing was written" in str(error) and error.details == report.summary()

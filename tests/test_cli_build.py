@@ -12,9 +12,9 @@ from conftest import fake_episode, slow_fake_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.sim import ATTEMPTS_PER_EPISODE, ExpertGaveUp, build_sim, expert_seed
-from dataset_builders.writer import read_build_info, read_episode_entries
+from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
-from lerobot_lang.envs.protocols import Protocol
+from lerobot_lang.tasks import Protocol
 
 LEROBOT_LANG = Path(sys.executable).parent / "lerobot-lang"
 TESTS_DIR = Path(__file__).parent
@@ -90,7 +90,7 @@ def test_build_sim_keeps_successful_demos(tmp_path):
     for index, entry in enumerate(entries):
         seed = expert_seed(7, index, entry["info"]["expert_attempts"] - 1)
         assert entry["info"]["expert_seed"] == seed and entry["spec"] == fake_episode("pick", seed).spec
-    build = read_build_info(report.out)
+    build = read_build(report.out)
     assert build["seed"] == 7 and build["protocols"] == ["clutter=3", "interjection"] and build["fps"] == 20
     assert build["command"].startswith("lerobot-lang build sim --task pick --episodes 4 --seed 7")
     ds = LeRobotDataset("local/ds", root=report.out, video_backend="pyav")

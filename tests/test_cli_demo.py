@@ -29,13 +29,6 @@ def test_parser_and_package_import_nothing_heavy():
     assert result.stdout.strip() == "[]"
 
 
-def test_sim_tasks_match_the_env():
-    from lerobot_lang.cli import SIM_TASKS
-    from lerobot_lang.envs import TASKS
-
-    assert SIM_TASKS == TASKS
-
-
 def test_help_is_fast():
     result, seconds = run([LEROBOT_LANG, "--help"])
     assert result.returncode == 0 and "demo" in result.stdout and "viz" in result.stdout

@@ -1,6 +1,7 @@
 """FCVN (``--policy.type=fcvn``): Fig. 7 / Fig. 8 layer sizes, the t-1 frame across select_action
 calls, conditioning, LP attention reuse, save/load, and the loop through lerobot-train / lerobot-eval."""
 
+import dataclasses
 import json
 import os
 import subprocess
@@ -13,10 +14,10 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from dataset_builders.sim import build_sim
+from lerobot_lang.policies.common.constants import OBS_OBJECTS
+from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel, LPNetworkConfig
 from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
 from lerobot_lang.policies.languagepolicies import LanguagePoliciesConfig, LanguagePoliciesPolicy
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesModel
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -102,6 +103,17 @@ def test_fig8_baseline1_has_the_paper_layers_with_a_64d_language_dense():
     assert linear_shapes(model.head) + linear_shapes(model.out) == [(364, 128), (128, 64), (64, 32), (32, 7)]
     assert isinstance(model.head[-1], torch.nn.Linear)  # no ReLU between linear5 and the output
     assert not hasattr(model, "lp")
+
+
+def test_lp_network_takes_languagepolicies_defaults_for_what_fcvn_does_not_set():
+    lp = LanguagePoliciesConfig(input_features={k: FEATURES[k] for k in (OBS_STATE, OBS_OBJECTS)},
+                                output_features=dict(ACTIONS), device="cpu")
+    network = LPNetworkConfig(state_dim=7)
+    for name in (f.name for f in dataclasses.fields(LPNetworkConfig)):
+        assert getattr(network, name) == getattr(lp, name), name
+    assert network.context_dim == lp.context_dim == 44
+    with pytest.raises(ValueError, match="glove_path"):
+        LPNetworkConfig(state_dim=7, text_encoder="glove")
 
 
 def test_attention_width_must_match_the_44d_vector():

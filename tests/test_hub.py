@@ -20,7 +20,7 @@ from huggingface_hub import HfApi
 from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from dataset_builders.writer import read_build_info, read_episode_entries
+from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang import hub
 from lerobot_lang.cli import main
 from lerobot_lang.language.parser import tokenize
@@ -102,7 +102,7 @@ def test_card_has_sources_protocols_language_stats_and_build_command(dataset, ca
     card = out.partition("---- README.md ----")[2]
     assert code == 0 and card.lstrip().startswith("---\nlicense: apache-2.0")
     assert "- LeRobot\n" in card and "- lerobot-lang\n" in card and "scripted-expert demonstrations" in card
-    assert f"**Build command:** `{read_build_info(dataset)['command']}`" in card
+    assert f"**Build command:** `{read_build(dataset)['command']}`" in card
     assert "**Protocols:** none" in card and "`lerobot-lang check` passed (2 episodes" in card
     entries = read_episode_entries(dataset)
     paraphrases = [len(e["task_aug"]) for e in entries]

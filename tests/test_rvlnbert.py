@@ -13,10 +13,10 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from dataset_builders.sim import build_sim
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBS_OBJECTS
 from lerobot_lang.policies.rvlnbert import RVLNBertConfig, RVLNBertPolicy
 from lerobot_lang.policies.rvlnbert.modeling_rvlnbert import MASKED, box_encoding
-from lerobot_lang.rl import a2c
+from lerobot_lang.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -203,7 +203,7 @@ def test_lerobot_train_and_eval_scripts(trained, tmp_path):
 
 def test_a2c_fine_tunes_and_writes_a_loadable_checkpoint(trained, tiny_dataset, tmp_path, capsys):
     out = tmp_path / "a2c"
-    code = a2c.main(["--policy", str(trained), "--dataset", str(tiny_dataset), "--out", str(out), "--updates", "1",
+    code = main(["a2c", "--policy", str(trained), "--dataset", str(tiny_dataset), "--out", str(out), "--updates", "1",
                      "--episodes-per-update", "1", "--max-steps", "3", "--eval-episodes", "0",
                      "--camera-size", "32x32", "--il-batch-size", "2"])
     assert code == 0 and not out.with_name("a2c.tmp").exists()
@@ -216,12 +216,12 @@ def test_a2c_fine_tunes_and_writes_a_loadable_checkpoint(trained, tiny_dataset, 
 
 
 def test_a2c_cli_help_and_one_line_errors(tmp_path):
-    help_text = subprocess.run([sys.executable, "-m", "lerobot_lang.rl.a2c", "--help"], capture_output=True,
+    help_text = subprocess.run([str(Path(sys.executable).parent / "lerobot-lang"), "a2c", "--help"], capture_output=True,
                                text=True, cwd=REPO).stdout
     assert "examples:" in help_text and "--il-weight" in help_text
     (tmp_path / "ckpt").mkdir()
     (tmp_path / "ckpt" / "config.json").write_text(json.dumps({"type": "act"}))
-    result = subprocess.run([sys.executable, "-m", "lerobot_lang.rl.a2c", "--policy", str(tmp_path / "ckpt"),
+    result = subprocess.run([str(Path(sys.executable).parent / "lerobot-lang"), "a2c", "--policy", str(tmp_path / "ckpt"),
                              "--dataset", str(tmp_path), "--out", str(tmp_path / "out")],
                             capture_output=True, text=True, cwd=REPO)
     assert result.returncode == 2 and "config.json: field 'type' is 'act'" in result.stderr

@@ -18,11 +18,9 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.asor_ea import AsorEAConfig, AsorEAPolicy
 from lerobot_lang.policies.asor_ia import AsorIAConfig, AsorIAPolicy
-from lerobot_lang.policies.tfa import TFAConfig, TFAPolicy
-from lerobot_lang.policies.vaegan_mdn import VaeGanMdnConfig, VaeGanMdnPolicy
-from lerobot_lang.policies.vaegan_mdn.losses import class_loss, mdn_mode, mdn_nll
-from lerobot_lang.policies.vaegan_mdn.networks import TaskAttention, apply_attention, threshold_attention
-from lerobot_lang.policies.vaegan_mdn.task_codes import (
+from lerobot_lang.policies.common.vaegan.losses import class_loss, mdn_mode, mdn_nll
+from lerobot_lang.policies.common.vaegan.networks import TaskAttention, apply_attention, threshold_attention
+from lerobot_lang.policies.common.vaegan.task_codes import (
     N_CLASSES,
     N_COLOURS,
     N_SHAPES,
@@ -31,6 +29,8 @@ from lerobot_lang.policies.vaegan_mdn.task_codes import (
     target_class_ids,
     task_one_hot,
 )
+from lerobot_lang.policies.tfa import TFAConfig, TFAPolicy
+from lerobot_lang.policies.vaegan_mdn import VaeGanMdnConfig, VaeGanMdnPolicy
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -13,14 +13,8 @@ from conftest import fake_records
 from lerobot.datasets.language_render import active_at
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from dataset_builders.writer import (
-    OBJECT_FIELDS,
-    STATE_NAMES,
-    read_build_info,
-    read_episode_entries,
-    write_dataset,
-    write_sharded,
-)
+from dataset_builders.writer import OBJECT_FIELDS, STATE_NAMES, write_dataset, write_sharded
+from lerobot_lang.sidecar import read_build, read_episode_entries
 
 FPS = 20
 REPO_ID = "local/x"
@@ -95,7 +89,7 @@ def test_task_spec_sidecar(records, dataset_root):
     for entry, record in zip(entries, records, strict=True):
         assert (entry["spec"], entry["task"], entry["success"]) == (record.spec, record.task, record.success)
         assert entry["length"] == record.length and entry["info"] == record.info
-    build_info = read_build_info(dataset_root)
+    build_info = read_build(dataset_root)
     assert build_info["command"] == "pytest build" and build_info["total_episodes"] == 3
     assert build_info["versions"]["lerobot"].startswith("0.6")
 
@@ -204,7 +198,7 @@ def test_bad_record_is_named(records, tmp_path):
 
 def test_every_build_is_checked_and_a_failed_check_publishes_nothing(records, dataset_root, tmp_path, monkeypatch):
     import lerobot_lang.check as check
-    from lerobot_lang.check import DatasetCheckFailed, check_dataset
+    from lerobot_lang.check import DatasetCheckFailed, check_dataset, runner
 
     checked = []
 
@@ -212,7 +206,7 @@ def test_every_build_is_checked_and_a_failed_check_publishes_nothing(records, da
         checked.append(Path(root))
         return check_dataset(root, **kwargs)
 
-    monkeypatch.setattr(check, "check_dataset", spy)
+    monkeypatch.setattr(runner, "check_dataset", spy)
     out = build(tmp_path / "checked", records)
     assert len(checked) == 1 and checked[0] != out and ".partial" in str(checked[0])  # the staged copy
 
@@ -221,7 +215,7 @@ def test_every_build_is_checked_and_a_failed_check_publishes_nothing(records, da
         report.findings.append(check.Finding("values", "error", "data/chunk-000/file-000.parquet", "action", "test"))
         return report
 
-    monkeypatch.setattr(check, "check_dataset", failing)
+    monkeypatch.setattr(runner, "check_dataset", failing)
     before = data_files(dataset_root)
     with pytest.raises(DatasetCheckFailed, match="nothing was written"):
         build(dataset_root, records, overwrite=True)

@@ -1,6 +1,6 @@
 # ASOR-IA (seed 001 ch. 5): implicit attention, clean frames reconstructed from cluttered latents.
 # Trained with unmodified lerobot-train, evaluated with lerobot-eval --env.type=lang_tabletop (CPU):
-#   lerobot-lang build sim ... then: lerobot-lang augment asor (adds observation.images.top_asor_{da,e,ea,eac})
+#   lerobot-lang build sim ... then: lerobot-lang augment asor-clutter (adds observation.images.top_asor_{da,e,ea,eac})
 #   lerobot-train --config_path configs/train/asor_ia_tabletop_pick.yaml
 #   lerobot-eval --policy.path=outputs/train/asor_ia_tabletop_pick/checkpoints/last/pretrained_model \
 #     --env.type=lang_tabletop --env.task=pick --env.observation_height=64 --env.observation_width=64 \

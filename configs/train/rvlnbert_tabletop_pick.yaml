@@ -3,7 +3,7 @@
 #   lerobot-train --config_path configs/train/rvlnbert_tabletop_pick.yaml
 # Every sampled frame t arrives with frames t-7..t (observation/action_delta_indices, n_steps = 8):
 # forward runs the state token through that window (truncated BPTT; see RVLNBertConfig).
-# IL + A2C fine-tuning with the shaped reward afterwards: python -m lerobot_lang.rl.a2c --help
+# IL + A2C fine-tuning with the shaped reward afterwards: lerobot-lang a2c --help
 dataset:
   repo_id: local/tabletop_pick
   root: data/tabletop_pick

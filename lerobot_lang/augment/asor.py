@@ -15,7 +15,7 @@ the synthetic objects as real (eqs. 5.1-5.10). This module writes those streams,
 The distractors (ASOR's ``mix_image``: 1-2 of the non-target objects, distinct cells) and the
 target's cell are drawn once per episode from ``SeedSequence([seed, episode])``, so the clutter is
 the same over an episode (ASOR's ``apply_previous``) and the output depends only on the seed. The
-label names, sprite source, seed and every episode's placements are in ``meta/lerobot_lang/asor.json``.
+label names, sprite source, seed and every episode's placements are in the sidecar's ``asor.json`` (:mod:`lerobot_lang.sidecar`).
 
 The copy is made by lerobot's ``dataset_tools.add_features`` (the source's frames, videos, language
 columns and stats are kept as they are; the streams are lossless PNG ``image`` features); the stats
@@ -28,7 +28,6 @@ from __future__ import annotations
 import contextlib
 import json
 import shlex
-import shutil
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -37,20 +36,21 @@ import numpy as np
 import pyarrow.parquet as pq
 from tqdm import tqdm
 
+from lerobot_lang import sidecar
 from lerobot_lang.augment.compositing import Placement, composite, draw_placements, prepare_pastes
 from lerobot_lang.augment.sprites import SpriteError, SpriteLibrary, load_sprite_folder
+from lerobot_lang.errors import InputError
+from lerobot_lang.publish import prepare_output, publish, workspace_for
 
 IMAGE_PREFIX = "observation.images."
 STREAMS = ("da", "e", "ea", "eac")
 TARGET_FEATURE = "observation.asor_target"
-SIDECAR_DIR = Path("meta/lerobot_lang")
-ASOR_FILE = SIDECAR_DIR / "asor.json"
 SIM_SPRITES = "sim"
 DISTRACTOR_RANGE = (1, 3)  # ASOR's mix_image: 1-2 distractors (numpy's integers excludes the high end)
 EMPTY_MATCHES = ("state", "time")
 
 
-class AsorInputError(ValueError):
+class AsorInputError(InputError):
     """Bad input for the converter; nothing has been written."""
 
 
@@ -115,13 +115,12 @@ def augment_asor(
     them, from sim renders of the recorded arm states. Raises :class:`AsorInputError` before anything
     is written.
     """
-    from dataset_builders.writer import _build_workspace, _prepare_output, _publish  # the shared atomic output
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     root = Path(root).expanduser().resolve()
     source_repo_id = _source_repo_id(root)
     try:
-        out = _prepare_output(Path(out), overwrite)
+        out = prepare_output(Path(out), overwrite)
     except FileExistsError as error:
         raise AsorInputError(error) from error
     if out == root:
@@ -138,20 +137,20 @@ def augment_asor(
         raise AsorInputError(f"{root}: the dataset already has {clash}; augment the dataset they were made from")
     _check_row_order(root, dataset.meta.total_frames)
 
-    with _build_workspace(out) as workspace:
+    with workspace_for(out) as workspace:
         draws, stats = _write_streams(dataset, camera, frame_hw, library, empty, sim_entries, seed, workspace)
         _copy_with_features(dataset, camera, frame_hw, workspace, repo_id or f"local/{out.name}")
         copy = workspace / "dataset"
         _merge_stats(copy, stats)
         _write_sidecar(root, copy, camera, library, empty, seed, draws, command)
-        _publish(copy, out, workspace, overwrite)
+        publish(copy, out, workspace, overwrite)
     return AsorReport(out, camera, dataset.meta.total_episodes, dataset.meta.total_frames,
                       [*new_features, TARGET_FEATURE])
 
 
 def read_asor_info(root: Path) -> dict:
-    """The ``meta/lerobot_lang/asor.json`` of an augmented dataset."""
-    return json.loads((Path(root) / ASOR_FILE).read_text(encoding="utf-8"))
+    """The ``asor.json`` sidecar file of an augmented dataset (what was drawn)."""
+    return sidecar.read_asor(root)
 
 
 # ---------------------------------------------------------------- inputs
@@ -160,10 +159,7 @@ def read_asor_info(root: Path) -> dict:
 def _source_repo_id(root: Path) -> str:
     if not (root / "meta" / "info.json").is_file():
         raise AsorInputError(f"{root} is not a LeRobot dataset (no meta/info.json)")
-    build = root / SIDECAR_DIR / "build.json"
-    if build.is_file():
-        return json.loads(build.read_text(encoding="utf-8")).get("repo_id", f"local/{root.name}")
-    return f"local/{root.name}"
+    return sidecar.repo_id(root)
 
 
 def _check_camera(dataset, camera: str | None) -> str:
@@ -181,20 +177,16 @@ def _check_camera(dataset, camera: str | None) -> str:
 
 def _sim_entries(root: Path) -> list[dict] | None:
     """The sidecar task specs of a ``lerobot-lang build sim`` dataset, else None."""
-    build, episodes = root / SIDECAR_DIR / "build.json", root / SIDECAR_DIR / "episodes.jsonl"
-    if not (build.is_file() and episodes.is_file()):
+    if sidecar.builder(root) != "sim":
         return None
-    if json.loads(build.read_text(encoding="utf-8")).get("builder") != "sim":
-        return None
-    with episodes.open(encoding="utf-8") as f:
-        return [json.loads(line) for line in f if line.strip()]
+    return sidecar.read_episode_entries_or_none(root)
 
 
 def _load_library(sprites: str | Path, sim_entries: list[dict] | None, camera: str, frame_hw) -> SpriteLibrary:
     if str(sprites) == SIM_SPRITES:
         if sim_entries is None:
             raise AsorInputError("--sprites sim needs a dataset built by 'lerobot-lang build sim' "
-                                 "(meta/lerobot_lang/build.json with builder 'sim'); pass a sprite folder instead")
+                                 f"({sidecar.BUILD_FILE} with builder 'sim'); pass a sprite folder instead")
         from lerobot_lang.augment.sim_render import render_sim_sprites, sim_camera
 
         print(f"rendering the sim's sprite library ({camera}, {frame_hw[0]}x{frame_hw[1]}) ...", flush=True)
@@ -406,10 +398,8 @@ def _merge_stats(copy: Path, episode_stats: list[dict]) -> None:
 
 def _write_sidecar(root: Path, copy: Path, camera: str, library: SpriteLibrary, empty: EmptySource, seed: int,
                    draws: list[EpisodeDraw], command: str | None) -> None:
-    """Copy the source's meta/lerobot_lang/ (lerobot's tools do not) and add asor.json."""
-    if (root / SIDECAR_DIR).is_dir():
-        shutil.copytree(root / SIDECAR_DIR, copy / SIDECAR_DIR, dirs_exist_ok=True)
-    (copy / SIDECAR_DIR).mkdir(parents=True, exist_ok=True)
+    """Copy the source's sidecar (lerobot's tools do not) and add what was drawn (``asor.json``)."""
+    sidecar.copy_sidecar(root, copy)
     info = {
         "command": command or shlex.join(["augment_asor", str(root)]),
         "source_root": str(root),
@@ -425,7 +415,7 @@ def _write_sidecar(root: Path, copy: Path, camera: str, library: SpriteLibrary, 
                       "distractors": d.distractors, "placements": [p.to_dict() for p in d.placements]}
                      for i, d in enumerate(draws)],
     }
-    (copy / ASOR_FILE).write_text(json.dumps(info, indent=2) + "\n", encoding="utf-8")
+    sidecar.write_asor(copy, info)
 
 
 @contextlib.contextmanager

@@ -17,6 +17,8 @@ import cv2
 import numpy as np
 from PIL import Image, UnidentifiedImageError
 
+from lerobot_lang.errors import InputError
+
 GRID_SIDE = 4
 NUM_CELLS = GRID_SIDE * GRID_SIDE
 ASOR_REFERENCE_SIZE = 224  # ASOR's cut-outs are cut from 224x224 photos
@@ -28,7 +30,7 @@ ASOR_OBJECT_MAP = {
 LABELS_FILE = "labels.json"  # optional {"<folder>": {"object": ..., "color": ...}} beside the object folders
 
 
-class SpriteError(ValueError):
+class SpriteError(InputError):
     """A sprite file cannot be used; the message names the file."""
 
 

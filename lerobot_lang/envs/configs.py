@@ -8,10 +8,8 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-from lerobot_lang.envs.protocols import Protocol
-
-GYM_ID = "lerobot_lang/LangTabletop-v0"
-OBS_OBJECTS = "observation.objects"
+from lerobot_lang.policies.common.constants import OBS_OBJECTS
+from lerobot_lang.tasks import GYM_ID, MAX_EPISODE_STEPS, TASKS, Protocol
 
 
 @EnvConfig.register_subclass("lang_tabletop")
@@ -64,8 +62,6 @@ class LangTabletopEnvConfig(EnvConfig):
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
-        from lerobot_lang.envs.tabletop import TASKS
-
         if self.task not in TASKS:
             raise ValueError(f"--env.task must be one of {TASKS}, got {self.task!r}")
         self.protocol  # validates the protocol fields
@@ -98,8 +94,6 @@ class LangTabletopEnvConfig(EnvConfig):
 
     @property
     def gym_kwargs(self) -> dict:
-        from lerobot_lang.envs.tabletop import MAX_EPISODE_STEPS
-
         return {
             "task": self.task,
             "camera_size": (self.observation_height, self.observation_width),

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from lerobot_lang.envs import scene as sc
+from lerobot_lang.tasks import CONTROL_HZ
 
 GRASP_HEIGHT = 0.06  # m, TCP height when grasping a cup (LP: 0.115 m for its taller cups)
 APPROACH_BACKOFF = 0.12  # m, pre-grasp distance behind the cup along the approach
@@ -157,7 +158,7 @@ class PlanBuilder:
         """L: tool-linear (straight TCP line, fixed orientation) by chained IK solves."""
         ik = arm_ik()
         p0, _ = ik.fk(self.q)
-        n = max(6, int(np.ceil(np.linalg.norm(p_goal - p0) / (TOOL_SPEED / sc.CONTROL_HZ))))
+        n = max(6, int(np.ceil(np.linalg.norm(p_goal - p0) / (TOOL_SPEED / CONTROL_HZ))))
         qs, q = [], self.q
         for s in min_jerk(n):
             q = ik.solve(p0 + s * (p_goal - p0), rot, q)

@@ -6,9 +6,9 @@ import numpy as np
 
 from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask, to_jsonable
 from lerobot_lang.envs.expert import ExpertController, IKFailure
-from lerobot_lang.envs.protocols import Protocol
-from lerobot_lang.envs.tabletop import MAX_EPISODE_STEPS, LangTabletopEnv
+from lerobot_lang.envs.tabletop import LangTabletopEnv
 from lerobot_lang.language import generate_paraphrases, generate_sentence, subtask_sentences
+from lerobot_lang.tasks import MAX_EPISODE_STEPS, Protocol
 
 N_PARAPHRASES = 5
 

@@ -16,7 +16,6 @@ from lerobot_lang.language.catalog import CLUTTER_COLORS, CLUTTER_KINDS, RGBA, O
 
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 TIMESTEP = 0.005  # s; 10 physics steps per 20 Hz control step
-CONTROL_HZ = 20
 FINGER_TRAVEL = 0.05  # m per finger; 0.10 m opening, cups are 0.07 m wide
 CUP_RADIUS, CUP_HEIGHT = 0.035, 0.11
 BALL_RADIUS = 0.009

@@ -10,9 +10,10 @@ import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 
 from lerobot_lang.envs import scene as sc  # noqa: E402
+from lerobot_lang.tasks import CONTROL_HZ  # noqa: E402
 
 N_DETECTIONS = 6
-SUBSTEPS = round(1.0 / (sc.CONTROL_HZ * sc.TIMESTEP))
+SUBSTEPS = round(1.0 / (CONTROL_HZ * sc.TIMESTEP))
 GRIPPER_RATE = 1.0 / 6  # closure change per control step (0 -> 1 in 0.3 s)
 GRASP_CLOSURE = 0.5  # commanded closure above which a squeezed cup is held
 JOINT_LIMITS = np.array([[-2 * np.pi, 2 * np.pi]] * 6 + [[0.0, 1.0]], dtype=np.float32)

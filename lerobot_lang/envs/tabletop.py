@@ -15,16 +15,14 @@ import numpy as np
 from gymnasium import spaces
 
 from lerobot_lang.envs import scene as sc
-from lerobot_lang.envs.protocols import Protocol
 from lerobot_lang.envs.recording import EpisodeRecorder
 from lerobot_lang.envs.sim import GRASP_CLOSURE, JOINT_LIMITS, N_DETECTIONS, PhysicsUnstable, TabletopSim
 from lerobot_lang.language import generate_sentence, interjection_sentence, make_spec, subtask_sentences
+from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 
-TASKS = ("pick", "pour", "pick_pour", "push")
-ENV_FPS = sc.CONTROL_HZ
+ENV_FPS = CONTROL_HZ
 PUSH_TRIGGER_CLOSURE = 0.1  # commanded gripper closure at which the "push" disturbance fires
 PUSH_MAX_RADIUS = 0.94  # m from the base: a pushed cup may land a little beyond LP's 0.9 m, still in reach
-MAX_EPISODE_STEPS = {"pick": 200, "pour": 200, "pick_pour": 360, "push": 200}
 PUSH_SUCCESS_DISTANCE = 0.08  # m moved to the right (+x, image right) for push success
 PUSH_MAX_DRIFT = 0.5  # |sideways| / rightward motion: the push must head within ~27 deg of "right"
 logger = logging.getLogger(__name__)

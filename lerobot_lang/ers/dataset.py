@@ -18,12 +18,13 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang.errors import InputError
 from lerobot_lang.ers.cdgt import ErsConfig, GraspTable, compute_grasp_table, scene_cdgt
 from lerobot_lang.ers.io import atomic_savez, atomic_write_json
 from lerobot_lang.ers.scene import OBSTACLE_COUNT, ErsScene, sample_scene
 
 
-class GenerationMismatch(ValueError):
+class GenerationMismatch(InputError):
     """An existing generation folder was made with another config or seed."""
 
 

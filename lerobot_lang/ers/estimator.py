@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang.errors import InputError
 from lerobot_lang.ers.features import FEATURE_SETS, FEATURES
 
 N_TREES = 200
@@ -23,7 +24,7 @@ N_TREES = 200
 TRUSTED_TYPES = frozenset({"sklearn.tree._tree.Tree"})
 
 
-class UntrustedModelError(ValueError):
+class UntrustedModelError(InputError):
     """A model file holds types outside TRUSTED_TYPES."""
 
 

@@ -15,7 +15,9 @@ Templates use the slots ``{pick} {pick_support} {cup_description} {cup}`` (pick)
 
 from __future__ import annotations
 
-ACTIONS = ("pick", "pour", "pick_pour", "push")
+from lerobot_lang.tasks import TASKS
+
+ACTIONS = TASKS  # a sentence's action is one of the tabletop tasks
 AMOUNTS = ("little", "all")
 ATTRIBUTES = ("color", "size", "shape")
 

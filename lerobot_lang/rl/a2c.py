@@ -21,82 +21,79 @@ written to ``<out>.tmp`` first and renamed at the end.
 
 from __future__ import annotations
 
-import argparse
 import functools
 import json
 import shutil
-import sys
+from dataclasses import dataclass
 from pathlib import Path
 
-from lerobot_lang.cli import USAGE_ERROR, OneLineErrorParser, UsageError, parse_camera_size
+from lerobot_lang.errors import InputError
+from lerobot_lang.tasks import TASKS
 
-EXAMPLES = """examples:
-  # fine-tune a lerobot-train checkpoint for 50 updates of 2 episodes each
-  python -m lerobot_lang.rl.a2c --policy outputs/train/rvlnbert_tabletop_pick/checkpoints/last/pretrained_model \\
-      --dataset data/tabletop_pick --out outputs/a2c/rvlnbert_pick --updates 50
-  # a quick check: 2 updates, 1 short episode each, 2 evaluation episodes before and after
-  python -m lerobot_lang.rl.a2c --policy <ckpt> --dataset <data> --out /tmp/a2c --updates 2 \\
-      --episodes-per-update 1 --max-steps 20 --eval-episodes 2
-"""
 EVAL_SEED_OFFSET = 100_000  # evaluation scenes never coincide with training rollouts
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = OneLineErrorParser(
-        prog="python -m lerobot_lang.rl.a2c", description=__doc__.split("\n\n")[0],
-        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--policy", type=Path, required=True, help="rvlnbert checkpoint folder (pretrained_model)")
-    parser.add_argument("--dataset", type=Path, required=True,
-                        help="LeRobot dataset root for the IL loss (built by lerobot-lang build)")
-    parser.add_argument("--out", type=Path, required=True, help="output folder (must not exist unless --overwrite)")
-    parser.add_argument("--overwrite", action="store_true", help="replace --out if it exists")
-    parser.add_argument("--task", default="pick", choices=("pick", "pour", "pick_pour", "push"),
-                        help="env task (default pick)")
-    parser.add_argument("--updates", type=int, default=20, help="optimizer updates (default 20)")
-    parser.add_argument("--episodes-per-update", type=int, default=2, help="rollouts per update (default 2)")
-    parser.add_argument("--max-steps", type=int, default=80, help="time limit of a rollout in steps (default 80)")
-    parser.add_argument("--eval-episodes", type=int, default=4,
-                        help="greedy episodes before and after (default 4; 0 skips)")
-    parser.add_argument("--camera-size", type=parse_camera_size, default=(64, 64),
-                        help="HxW of the env camera (default 64x64)")
-    parser.add_argument("--lr", type=float, default=1e-5, help="AdamW learning rate (VLN-BERT 1e-5)")
-    parser.add_argument("--gamma", type=float, default=0.9, help="discount (VLN-BERT 0.9)")
-    parser.add_argument("--entropy-coef", type=float, default=0.01, help="entropy bonus (VLN-BERT 0.01)")
-    parser.add_argument("--il-weight", type=float, default=0.2, help="weight of the IL loss (VLN-BERT mlWeight 0.2)")
-    parser.add_argument("--il-batch-size", type=int, default=4, help="dataset windows per IL loss (default 4)")
-    parser.add_argument("--init-log-std", type=float, default=-2.0,
-                        help="initial log std of the Gaussian actions (normalised units)")
-    parser.add_argument("--seed", type=int, default=0, help="seed of torch and of the rollout scenes")
-    return parser
+@dataclass
+class A2CConfig:
+    """What ``lerobot-lang a2c`` fine-tunes, and how (defaults are VLN-BERT's where it has one)."""
+
+    policy: Path
+    """rvlnbert checkpoint folder (pretrained_model)."""
+    dataset: Path
+    """LeRobot dataset root for the IL loss."""
+    out: Path
+    """Output folder (must not exist unless ``overwrite``)."""
+    overwrite: bool = False
+    """Replace ``out`` if it exists."""
+    task: str = "pick"
+    """Env task."""
+    updates: int = 20
+    """Optimizer updates."""
+    episodes_per_update: int = 2
+    """Rollouts per update."""
+    max_steps: int = 80
+    """Time limit of a rollout in steps."""
+    eval_episodes: int = 4
+    """Greedy episodes before and after (0 skips)."""
+    camera_size: tuple[int, int] = (64, 64)
+    """HxW of the env camera."""
+    lr: float = 1e-5
+    """AdamW learning rate (VLN-BERT 1e-5)."""
+    gamma: float = 0.9
+    """Discount (VLN-BERT 0.9)."""
+    entropy_coef: float = 0.01
+    """Entropy bonus (VLN-BERT 0.01)."""
+    il_weight: float = 0.2
+    """Weight of the IL loss (VLN-BERT mlWeight 0.2)."""
+    il_batch_size: int = 4
+    """Dataset windows per IL loss."""
+    init_log_std: float = -2.0
+    """Initial log std of the Gaussian actions (normalised units)."""
+    seed: int = 0
+    """Seed of torch and of the rollout scenes."""
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    try:
-        return run(args)
-    except UsageError as error:
-        print(f"{parser.prog}: error: {error}", file=sys.stderr)
-        return USAGE_ERROR
-
-
-def check_inputs(args: argparse.Namespace) -> None:
+def check_inputs(args: A2CConfig) -> None:
+    """Raise :class:`InputError` naming the file or field before anything is written."""
     config = args.policy / "config.json"
     if not config.is_file():
-        raise UsageError(f"{config} not found: --policy must be a checkpoint folder (.../pretrained_model)")
+        raise InputError(f"{config} not found: --policy must be a checkpoint folder (.../pretrained_model)")
     kind = json.loads(config.read_text()).get("type")
     if kind != "rvlnbert":
-        raise UsageError(f"{config}: field 'type' is {kind!r}, expected 'rvlnbert'")
+        raise InputError(f"{config}: field 'type' is {kind!r}, expected 'rvlnbert'")
     if not (args.dataset / "meta" / "info.json").is_file():
-        raise UsageError(f"{args.dataset / 'meta' / 'info.json'} not found: --dataset must be a LeRobot dataset root")
+        raise InputError(f"{args.dataset / 'meta' / 'info.json'} not found: --dataset must be a LeRobot dataset root")
     if args.out.exists() and not args.overwrite:
-        raise UsageError(f"{args.out} exists (pass --overwrite to replace it)")
+        raise InputError(f"{args.out} exists (pass --overwrite to replace it)")
+    if args.task not in TASKS:
+        raise InputError(f"task {args.task!r} is not one of {', '.join(TASKS)}")
     for name in ("updates", "episodes_per_update", "max_steps", "il_batch_size"):
         if getattr(args, name) < 1:
-            raise UsageError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+            raise InputError(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
 
 
-def run(args: argparse.Namespace) -> int:
+def fine_tune(args: A2CConfig) -> dict:
+    """Run the fine-tuning; returns the summary (greedy success and shaped return, before and after)."""
     check_inputs(args)
     import torch
     from tqdm import tqdm
@@ -118,17 +115,16 @@ def run(args: argparse.Namespace) -> int:
     if args.out.exists():
         shutil.rmtree(args.out)
     tmp.rename(args.out)
-    print(json.dumps(summary))
-    return 0
+    return summary
 
 
 class A2CTrainer:
     """The policy, its processors, the critic, the shaped-reward env and the IL data stream."""
 
-    def __init__(self, args: argparse.Namespace):
+    def __init__(self, args: A2CConfig):
         import torch
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
         from lerobot.datasets.factory import resolve_delta_timestamps
+        from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
         from lerobot.policies import make_pre_post_processors
         from lerobot.utils.collate import lerobot_collate_fn
         from torch import nn
@@ -249,7 +245,3 @@ class A2CTrainer:
 def _forever(loader):
     while True:
         yield from loader
-
-
-if __name__ == "__main__":
-    sys.exit(main())

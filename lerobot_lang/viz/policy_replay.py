@@ -70,7 +70,7 @@ def _as_policy_tensor(key: str, value: np.ndarray):
 
 def _sentences_per_frame(root: Path, episode_index: int, length: int) -> list[str]:
     """The command in force at each frame: the task, then each interjection from its frame on."""
-    from lerobot_lang.viz.rerun_episode import episode_entry
+    from lerobot_lang.sidecar import episode_entry
 
     entry = episode_entry(Path(root), episode_index) or {}
     sentences = [entry.get("task", "")] * length

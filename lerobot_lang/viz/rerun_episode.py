@@ -13,7 +13,7 @@ recording and timelines we then add:
   by object class (an ``AnnotationContext``); the rows come from the ``top`` camera;
 * ``language/task``, ``language/subtask``, ``language/interjection``: text logs at the frames where
   they apply, and ``language/task_aug`` / ``language/spec`` as static documents (all from
-  ``meta/lerobot_lang/episodes.jsonl``);
+  the dataset's task specs, :mod:`lerobot_lang.sidecar`);
 * optionally ``action/pred`` (a policy's predicted actions, drawn in the ``action`` plot) and
   ``attention`` (its weight per detection row, as a bar chart and in the box labels);
 
@@ -31,14 +31,15 @@ from pathlib import Path
 
 import numpy as np
 
+from lerobot_lang import sidecar
+from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import RGBA, object_from_class_id
+from lerobot_lang.policies.common.constants import N_CLASS_IDS as NUM_CLASSES  # 0 = none, 1..20 bowls, 21..23 cups
+from lerobot_lang.policies.common.constants import OBS_OBJECTS as OBJECTS_KEY
+from lerobot_lang.policies.common.constants import TOP_CAMERA as DETECTION_CAMERA  # the oracle detector's camera
 
-OBJECTS_KEY = "observation.objects"
-DETECTION_CAMERA = "observation.images.top"  # the camera the sim's oracle detector renders
-NUM_CLASSES = 24  # 0 = other / no object, 1..20 bowls, 21..23 cups
 
-
-class VizInputError(ValueError):
+class VizInputError(InputError):
     """``root`` is not a LeRobot dataset, or it has no such episode."""
 
 
@@ -101,16 +102,6 @@ def check_episode(root: Path, episode_index: int) -> dict:
     return info
 
 
-def default_repo_id(root: Path) -> str:
-    """The repo id the build recorded (``meta/lerobot_lang/build.json``), else ``local/<root name>``."""
-    build = Path(root) / "meta" / "lerobot_lang" / "build.json"
-    if build.is_file():
-        repo_id = json.loads(build.read_text(encoding="utf-8")).get("repo_id")
-        if repo_id:
-            return repo_id
-    return f"local/{Path(root).resolve().name}"
-
-
 def record_episode(
     root: Path,
     episode_index: int = 0,
@@ -134,7 +125,7 @@ def record_episode(
     root = Path(root)
     check_episode(root, episode_index)
     out_dir = Path(out_dir) if out_dir is not None else root.resolve().parent
-    dataset = LeRobotDataset(repo_id or default_repo_id(root), root=root, episodes=[episode_index],
+    dataset = LeRobotDataset(repo_id or sidecar.repo_id(root), root=root, episodes=[episode_index],
                              video_backend="pyav")
     timestamps = np.array([float(t) for t in dataset.hf_dataset["timestamp"]])
     predicted_actions = _per_frame(predicted_actions, "predicted_actions", len(timestamps))
@@ -154,7 +145,7 @@ def record_episode(
         camera = DETECTION_CAMERA if DETECTION_CAMERA in cams else cams[0]
         objects = np.stack([np.asarray(rows, dtype=np.float32) for rows in dataset.hf_dataset[OBJECTS_KEY]])
         _log_detections(rr, camera, objects, dataset.meta.features[camera]["shape"], timestamps, attention)
-    entry = episode_entry(root, episode_index)
+    entry = sidecar.episode_entry(root, episode_index)
     if entry is not None:
         _log_language(rr, entry, timestamps)
     if predicted_actions is not None:
@@ -191,16 +182,6 @@ def _per_frame(values: np.ndarray | None, name: str, frames: int) -> np.ndarray 
     if values.ndim != 2 or values.shape[0] != frames:
         raise ValueError(f"{name} must be (frames={frames}, n), got shape {values.shape}")
     return values
-
-
-def episode_entry(root: Path, episode_index: int) -> dict | None:
-    path = root / "meta" / "lerobot_lang" / "episodes.jsonl"
-    if not path.exists():
-        return None
-    for line in path.read_text(encoding="utf-8").splitlines():
-        if line.strip() and (entry := json.loads(line))["episode_index"] == episode_index:
-            return entry
-    return None
 
 
 def _set_frame(rr, t: int, timestamps: np.ndarray) -> None:

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_lang.envs.scene import CONTROL_HZ as ENV_FPS
+from lerobot_lang.tasks import CONTROL_HZ as ENV_FPS
 from lerobot_lang.viz.rerun_episode import _log_detections, _log_language, _log_series, _set_frame
 
 CAMERA = "observation.images.top"

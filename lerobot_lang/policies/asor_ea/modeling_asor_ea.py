@@ -5,10 +5,14 @@ from __future__ import annotations
 import torch
 import torch.nn.functional as F
 
-from lerobot_lang.policies.vaegan_mdn.framework import VaeGanMdnFramework, VisualPass, sample_and_prior
-from lerobot_lang.policies.vaegan_mdn.losses import class_loss
-from lerobot_lang.policies.vaegan_mdn.networks import TaskAttention, apply_attention
-from lerobot_lang.policies.vaegan_mdn.task_codes import N_CLASSES, N_COLOURS, N_SHAPES
+from lerobot_lang.policies.common.vaegan.losses import class_loss
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
+    VaeGanMdnFramework,
+    VisualPass,
+    make_task_attention,
+    sample_and_prior,
+)
+from lerobot_lang.policies.common.vaegan.networks import apply_attention
 
 from .configuration_asor_ea import AsorEAConfig
 
@@ -26,8 +30,7 @@ class AsorEAPolicy(VaeGanMdnFramework):
 
     def __init__(self, config: AsorEAConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs):
         super().__init__(config, dataset_stats, dataset_meta, **kwargs)
-        self.attention = TaskAttention(config.image_shape[0], config.attention_widths, N_CLASSES, config.attention_dim,
-                                       config.attention_grid, config.attention_threshold, N_SHAPES, N_COLOURS)
+        self.attention = make_task_attention(config)
 
     def attend(self, image: torch.Tensor, task: torch.Tensor):
         """(p_TFA (B,1,g,g), masked frame M, (shape logits, colour logits))."""

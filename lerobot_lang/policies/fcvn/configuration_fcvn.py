@@ -14,7 +14,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 CONDITIONINGS = ("language", "attention")
 # Fig. 7 (attention): 1024 -> 512 -> 256 -> 128 -> 44, [. ; att 44] -> 32 -> 7.
@@ -46,14 +47,8 @@ class FCVNConfig(PreTrainedConfig):
 
     n_obs_steps: int = 1
     """lerobot's field; frames t-1 / t come from ``observation_delta_indices`` instead."""
-    normalization_mapping: dict[str, NormalizationMode] = field(
-        default_factory=lambda: {
-            "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.MIN_MAX,
-            "ACTION": NormalizationMode.MIN_MAX,
-        }
-    )
-    """State and action share LP's widened min-max range (the processor reuses LP's); images keep
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
+    """State and action share LP's widened min-max range (``common.processor_minmax``); images keep
     [0, 1] and get ImageNet's mean/std inside the model; detection rows stay raw."""
 
     conditioning: str = "attention"
@@ -143,7 +138,7 @@ class FCVNConfig(PreTrainedConfig):
     @property
     def attention_dim(self) -> int:
         """LP's context: attended row (5) + sentence (language_units) + start state."""
-        return 5 + self.language_units + self.input_features[OBS_STATE].shape[0]
+        return OBJECT_ROW_DIM + self.language_units + self.input_features[OBS_STATE].shape[0]
 
     @property
     def image_widths(self) -> list[int]:

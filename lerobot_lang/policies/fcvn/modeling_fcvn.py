@@ -8,7 +8,7 @@ The mainstream network (§4.4): ResNet-18's 512-d global feature of each frame, 
   concatenated after Fig. 8's 300-d layer. Fig. 8 declares ``Linear(300*300, 128)`` after that
   concatenation, which cannot take the concatenated width; we read it as 300 + 64.
 * ``attention`` (Ours, §3.4, Fig. 7): LanguagePolicies' 44-d context [attended detection row ;
-  sentence ; start joints] of the episode's first frame (LP's module, imported, not copied),
+  sentence ; start joints] of the episode's first frame (LP's network from ``common.lp_network``),
   concatenated with the mainstream's 44-d output.
 
 Both figures end ``h_t = linear5(x); output = linear(h_t)``: no ReLU between the last two layers
@@ -25,11 +25,10 @@ from torchvision.models import resnet18
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS, LanguagePoliciesConfig
-from lerobot_lang.policies.languagepolicies.episodes import EpisodeCache, first_frame_cache
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesModel
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import batch_tasks
-from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, token_ids
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.episodes import EpisodeCache, first_frame_cache
+from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel, LPNetworkConfig
+from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
 
 from .configuration_fcvn import FCVNConfig
 
@@ -94,13 +93,11 @@ class AveragedWordEmbedding(nn.Module):
         return (self.embedding(ids) * valid).sum(1) / valid.sum(1).clamp(min=1.0)
 
 
-def attention_lp_config(config: FCVNConfig) -> LanguagePoliciesConfig:
-    """The LP configuration whose language + attention modules FCVN uses."""
-    return LanguagePoliciesConfig(
-        input_features={k: config.input_features[k] for k in (OBS_STATE, OBS_OBJECTS)},
-        output_features={ACTION: config.input_features[OBS_STATE]},
-        device=config.device, text_encoder=config.text_encoder, max_tokens=config.max_tokens,
-        language_units=config.language_units, attention_units=config.attention_units,
+def attention_lp_config(config: FCVNConfig) -> LPNetworkConfig:
+    """The sizes of the LP network whose language + attention modules FCVN uses (LP's for the rest)."""
+    return LPNetworkConfig(
+        state_dim=config.input_features[OBS_STATE].shape[0], text_encoder=config.text_encoder,
+        max_tokens=config.max_tokens, language_units=config.language_units, attention_units=config.attention_units,
     )
 
 
@@ -164,9 +161,7 @@ class FCVNPolicy(PreTrainedPolicy):
         if c.backbone_weights_path:
             self.model.trunk.load_torchvision_weights(c.backbone_weights_path)
         if c.conditioning == "attention" and c.attention_checkpoint:
-            from lerobot_lang.policies.languagepolicies import LanguagePoliciesPolicy
-
-            trained = LanguagePoliciesPolicy.from_pretrained(c.attention_checkpoint)
+            trained = _languagepolicies_class().from_pretrained(c.attention_checkpoint)
             self.model.lp.load_state_dict(trained.model.state_dict())
             self.model.lp.requires_grad_(not c.freeze_attention)
 
@@ -208,7 +203,7 @@ class FCVNPolicy(PreTrainedPolicy):
         tasks = batch_tasks(batch, batch_size)
         if self.config.conditioning == "language":
             return self.model.condition(tasks, None, None)
-        objects = batch[OBS_OBJECTS].reshape(batch_size, -1, 5)
+        objects = batch[OBS_OBJECTS].reshape(batch_size, -1, OBJECT_ROW_DIM)
         return self.model.condition(tasks, objects, batch[OBS_STATE])
 
     # ------------------------------------------------------------------------------ training
@@ -245,3 +240,13 @@ class FCVNPolicy(PreTrainedPolicy):
         frozen = self.config.attention_checkpoint and self.config.freeze_attention
         return 0.0 if frozen else self.config.attention_loss_weight
 
+
+def _languagepolicies_class() -> type[PreTrainedPolicy]:
+    """``LanguagePoliciesPolicy``, found as lerobot finds a ``--policy.path`` (by its registered type)."""
+    from lerobot.configs import PreTrainedConfig
+    from lerobot.policies.factory import get_policy_class
+    from lerobot.utils.import_utils import register_third_party_plugins
+
+    if "languagepolicies" not in PreTrainedConfig.get_known_choices():
+        register_third_party_plugins()  # lerobot's plugin discovery registers every policy type of ours
+    return get_policy_class("languagepolicies")

@@ -12,8 +12,9 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
-OBS_OBJECTS = "observation.objects"  # the lang_tabletop env's and the datasets' detection rows
-TEXT_ENCODERS = ("minilm", "glove", "learned")
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
+from lerobot_lang.policies.common.text_encoding import check_text_encoder
 
 
 @PreTrainedConfig.register_subclass("languagepolicies")
@@ -27,27 +28,22 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     images are ignored (the detections stand in for LP's offline Faster R-CNN).
 
     Whole-episode training under unmodified ``lerobot-train``: the policy reads the dataset's data
-    parquet files and ``meta/lerobot_lang/episodes.jsonl`` (given ``dataset_meta``) into an episode
-    cache; every sampled frame only contributes its ``episode_index``, and ``forward`` trains on that
-    whole episode from its start (LP trains on whole trajectories, §1.6). lerobot samples frames
-    uniformly, so episodes are drawn in proportion to their length (LP draws them uniformly).
+    parquet files and its sidecar's episode entries (given ``dataset_meta``) into an episode cache
+    (``common.episodes``); every sampled frame only contributes its ``episode_index``, and
+    ``forward`` trains on that whole episode from its start (LP trains on whole trajectories, §1.6).
+    lerobot samples frames uniformly, so episodes are drawn in proportion to their length (LP draws
+    them uniformly).
 
     Normalisation: one min-max range per dimension shared by ``observation.state`` and ``action``
     (LP normalises inputs and targets with one table, §1.6), widened to ``min_norm_range`` where a
-    joint never moves (see ``processor_languagepolicies.lp_minmax_stats``). lerobot's MIN_MAX maps
+    joint never moves (see ``common.processor_minmax.lp_minmax_stats``). lerobot's MIN_MAX maps
     to [-1, 1]; any affine rescaling of the targets is absorbed by the linear basis weights.
     """
 
     # Input / output structure.
     n_obs_steps: int = 1
     """One observation per step (the controller's GRU carries the history)."""
-    normalization_mapping: dict[str, NormalizationMode] = field(
-        default_factory=lambda: {
-            "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.MIN_MAX,
-            "ACTION": NormalizationMode.MIN_MAX,
-        }
-    )
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
     """LP min-max for state and action; images unused. ``observation.objects`` is typed STATE by
     lerobot but the processor leaves it raw (``normalize_observation_keys``)."""
 
@@ -147,10 +143,7 @@ class LanguagePoliciesConfig(PreTrainedConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.text_encoder not in TEXT_ENCODERS:
-            raise ValueError(f"text_encoder must be one of {TEXT_ENCODERS}, got {self.text_encoder!r}")
-        if self.text_encoder == "glove" and not self.glove_path:
-            raise ValueError("text_encoder='glove' needs --policy.glove_path=<glove.6B.50d.txt>")
+        check_text_encoder(self.text_encoder, self.glove_path)
         if self.mc_samples < 1:
             raise ValueError(f"mc_samples must be >= 1, got {self.mc_samples}")
         if not 0.0 <= self.task_aug_prob <= 1.0:
@@ -177,7 +170,7 @@ class LanguagePoliciesConfig(PreTrainedConfig):
         if state is None or objects is None:
             raise ValueError(f"LanguagePolicies needs the inputs {OBS_STATE!r} and {OBS_OBJECTS!r}, "
                              f"got {sorted(self.input_features)}")
-        if len(objects.shape) != 2 or objects.shape[1] != 5:
+        if len(objects.shape) != 2 or objects.shape[1] != OBJECT_ROW_DIM:
             raise ValueError(f"{OBS_OBJECTS} must be (n_detections, 5) rows, got shape {objects.shape}")
         if self.action_feature is None or self.action_feature.shape != state.shape:
             raise ValueError("LanguagePolicies predicts the next state: the action must have the state's shape")
@@ -196,7 +189,7 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     @property
     def context_dim(self) -> int:
         """[attended detection row ; sentence ; start state]: LP's 44-d ``cfeatures``."""
-        return 5 + self.language_units + self.state_dim
+        return OBJECT_ROW_DIM + self.language_units + self.state_dim
 
     @property
     def observation_delta_indices(self) -> None:

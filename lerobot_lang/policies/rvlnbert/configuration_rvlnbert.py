@@ -14,9 +14,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
-
-N_CLASS_IDS = 24  # detection class ids 0..23 (the env's objects Box)
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 
 @PreTrainedConfig.register_subclass("rvlnbert")
@@ -40,14 +39,8 @@ class RVLNBertConfig(PreTrainedConfig):
 
     n_obs_steps: int = 1
     """lerobot's field; the window comes from ``observation_delta_indices`` instead."""
-    normalization_mapping: dict[str, NormalizationMode] = field(
-        default_factory=lambda: {
-            "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.MIN_MAX,
-            "ACTION": NormalizationMode.MIN_MAX,
-        }
-    )
-    """State and action share LP's widened min-max range (LP's processor, reused); detection rows
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
+    """State and action share LP's widened min-max range (``common.processor_minmax``); detection rows
     stay raw (their boxes are already in [0, 1]); images keep [0, 1]."""
 
     n_steps: int = 8
@@ -112,7 +105,7 @@ class RVLNBertConfig(PreTrainedConfig):
             if key not in self.input_features:
                 raise ValueError(f"rvlnbert needs the input {key!r}, got {sorted(self.input_features)}")
         objects = self.input_features[OBS_OBJECTS]
-        if len(objects.shape) != 2 or objects.shape[1] != 5:
+        if len(objects.shape) != 2 or objects.shape[1] != OBJECT_ROW_DIM:
             raise ValueError(f"{OBS_OBJECTS} must be (n_detections, 5) rows, got shape {objects.shape}")
         if self.action_feature is None:
             raise ValueError("rvlnbert needs an 'action' output feature")

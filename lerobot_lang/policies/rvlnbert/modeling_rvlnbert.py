@@ -30,12 +30,11 @@ from torch import Tensor, nn
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import OBS_OBJECTS
-from lerobot_lang.policies.languagepolicies.episodes import first_frame_cache
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import batch_tasks
-from lerobot_lang.policies.languagepolicies.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, token_ids
+from lerobot_lang.policies.common.constants import N_CLASS_IDS, OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.episodes import first_frame_cache
+from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
 
-from .configuration_rvlnbert import N_CLASS_IDS, RVLNBertConfig
+from .configuration_rvlnbert import RVLNBertConfig
 
 MASKED = -1e9  # score of a padded token (finite, so a fully masked row stays a number)
 
@@ -270,7 +269,7 @@ class RVLNBertPolicy(PreTrainedPolicy):
         if self._state is None:
             self._language = self.model.encode(batch_tasks(batch, joints.shape[0]))
             self._state = self._language.cls
-        objects = batch[OBS_OBJECTS].reshape(joints.shape[0], -1, 5)
+        objects = batch[OBS_OBJECTS].reshape(joints.shape[0], -1, OBJECT_ROW_DIM)
         image = batch[self.config.camera_key] if self.config.camera_key else None
         out = self.model.step(self._state, self._language, joints, objects, image)
         self._state = out.state

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
 
-from lerobot_lang.policies.vaegan_mdn.framework import VaeGanMdnBaseConfig
+from lerobot_lang.policies.common.vaegan.configuration_vaegan_base import VaeGanMdnBaseConfig
 
 TEACHERS = ("box", "learned")
 

@@ -4,10 +4,15 @@ from __future__ import annotations
 
 import torch
 
-from lerobot_lang.policies.vaegan_mdn.framework import VaeGanMdnFramework, VisualPass, sample_and_prior
-from lerobot_lang.policies.vaegan_mdn.losses import class_loss
-from lerobot_lang.policies.vaegan_mdn.networks import TaskAttention, apply_attention
-from lerobot_lang.policies.vaegan_mdn.task_codes import N_CLASSES, N_COLOURS, N_SHAPES, target_box_masks
+from lerobot_lang.policies.common.vaegan.losses import class_loss
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
+    VaeGanMdnFramework,
+    VisualPass,
+    make_task_attention,
+    sample_and_prior,
+)
+from lerobot_lang.policies.common.vaegan.networks import apply_attention
+from lerobot_lang.policies.common.vaegan.task_codes import target_box_masks
 
 from .configuration_tfa import TFAConfig
 
@@ -24,8 +29,7 @@ class TFAPolicy(VaeGanMdnFramework):
         super().__init__(config, dataset_stats, dataset_meta, **kwargs)
         self.teacher = None
         if config.teacher == "learned":
-            self.teacher = TaskAttention(config.image_shape[0], config.attention_widths, N_CLASSES, config.attention_dim,
-                                         config.attention_grid, config.attention_threshold, N_SHAPES, N_COLOURS)
+            self.teacher = make_task_attention(config)
 
     def teacher_masked_frame(self, frame, task, class_ids, labels, objects) -> tuple[torch.Tensor, dict]:
         """m, the frame masked by the teacher's attention (Fig. 4.3), and the learned teacher's losses."""

@@ -1,14 +1,14 @@
-"""Processors of TFA: the family's (:func:`~lerobot_lang.policies.vaegan_mdn.processor_vaegan_mdn.make_vaegan_family_processors`)."""
+"""Pre/post-processors of TFA: the shared min-max pipeline (:mod:`lerobot_lang.policies.common.processor_minmax`)."""
 
 from __future__ import annotations
 
 from typing import Any
 
-from lerobot_lang.policies.vaegan_mdn.processor_vaegan_mdn import Pipelines, make_vaegan_family_processors
+from lerobot_lang.policies.common.processor_minmax import Pipelines, make_minmax_pre_post_processors
 
 from .configuration_tfa import TFAConfig
 
 
 def make_tfa_pre_post_processors(config: TFAConfig, dataset_stats: dict | None = None,
                                  dataset_meta: Any | None = None) -> Pipelines:
-    return make_vaegan_family_processors(config, dataset_stats, dataset_meta)
+    return make_minmax_pre_post_processors(config, dataset_stats=dataset_stats, dataset_meta=dataset_meta)

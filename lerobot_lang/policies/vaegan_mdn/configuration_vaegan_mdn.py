@@ -3,7 +3,7 @@
 Seed 001 chapter 2 and Table 5.1's "w/o att. [56]" column: a VAE-GAN whose latent z (of the whole
 frame, no attention, no text in the encoder) feeds the 3-layer LSTM-MDN together with a one-hot of
 the task. Our task one-hot is over the catalog's 23 target classes. Shared fields and sizes:
-:class:`~lerobot_lang.policies.vaegan_mdn.framework.VaeGanMdnBaseConfig`.
+:class:`~lerobot_lang.policies.common.vaegan.configuration_vaegan_base.VaeGanMdnBaseConfig`.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
 
-from .framework import VaeGanMdnBaseConfig
+from lerobot_lang.policies.common.vaegan.configuration_vaegan_base import VaeGanMdnBaseConfig
 
 
 @PreTrainedConfig.register_subclass("vaegan_mdn")

@@ -1,12 +1,13 @@
 """The "[56]" baseline policy: a plain VAE-GAN latent of the whole frame into the LSTM-MDN.
 
-Training and the two-optimiser scheme: :mod:`lerobot_lang.policies.vaegan_mdn.framework`.
+Training and the two-optimiser scheme: :mod:`lerobot_lang.policies.common.vaegan.modeling_vaegan_base`.
 """
 
 from __future__ import annotations
 
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import VaeGanMdnFramework, VisualPass, sample_and_prior
+
 from .configuration_vaegan_mdn import VaeGanMdnConfig
-from .framework import VaeGanMdnFramework, VisualPass, sample_and_prior
 
 
 class VaeGanMdnPolicy(VaeGanMdnFramework):

@@ -9,6 +9,8 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from lerobot_lang.errors import InputError
+
 DEFAULT_CACHE = Path("outputs/ers/cache")
 
 EPILOG_GENERATE = """examples:
@@ -103,34 +105,28 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     plot.set_defaults(run=run_plot)
 
 
-def _usage_error(message: str):
-    from lerobot_lang.cli import UsageError
-
-    return UsageError(message)
-
-
 def _check_positive(args, *names: str) -> None:
     for name in names:
         if getattr(args, name) <= 0:
-            raise _usage_error(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
+            raise InputError(f"--{name.replace('_', '-')} must be > 0, got {getattr(args, name)}")
 
 
 def _require_generation(folder: Path) -> None:
     if not (folder / "generation.json").is_file():
-        raise _usage_error(f"{folder} is not an 'ers generate' folder (no generation.json)")
+        raise InputError(f"{folder} is not an 'ers generate' folder (no generation.json)")
     if not any((folder / "scenes").glob("scene_*.npz")):
-        raise _usage_error(f"{folder}/scenes holds no labelled scene yet (run 'ers generate')")
+        raise InputError(f"{folder}/scenes holds no labelled scene yet (run 'ers generate')")
 
 
 def _require_model(path: Path) -> None:
     if not path.is_file():
-        raise _usage_error(f"--model {path} does not exist")
+        raise InputError(f"--model {path} does not exist")
 
 
 def run_generate(args) -> int:
     _check_positive(args, "scenes", "grid", "grid_half", "azimuths", "plan_time", "scene_plan_time", "workers")
     if args.out.exists() and not args.out.is_dir():
-        raise _usage_error(f"--out {args.out} exists and is not a directory")
+        raise InputError(f"--out {args.out} exists and is not a directory")
     from lerobot_lang.ers.cdgt import ErsConfig
     from lerobot_lang.ers.dataset import GenerationMismatch, generate, load_labels
 
@@ -139,7 +135,7 @@ def run_generate(args) -> int:
     try:
         done = generate(args.out, args.scenes, args.seed, config, args.cache, workers=args.workers)
     except GenerationMismatch as error:
-        raise _usage_error(str(error)) from error
+        raise InputError(error) from error
     labels = [lab for lab in load_labels(args.out) if lab.index < args.scenes]
     seconds = [lab.seconds for lab in labels]
     print(f"labelled {len(done)} new scene(s); {len(labels)} in {args.out}; "
@@ -155,7 +151,7 @@ def _empty_ers(config, cache: Path, names: tuple[str, ...]):
         return None
     empty = cached_empty_ers(config, cache)
     if empty is None:
-        raise _usage_error(f"--cache {cache} holds no empty-scene table empty_{config.key()}.npz (needed by ERS_empty)")
+        raise InputError(f"--cache {cache} holds no empty-scene table empty_{config.key()}.npz (needed by ERS_empty)")
     return empty
 
 
@@ -177,7 +173,7 @@ def _features_and_labels(folders: list[Path], names: tuple[str, ...], cache: Pat
             ys.append(label.ers)
             max_cdgt.add(label.max_empty_cdgt)
     if len(configs) > 1 or len(max_cdgt) > 1:
-        raise _usage_error(f"--data folders use different grids/approaches: {sorted(configs)}")
+        raise InputError(f"--data folders use different grids/approaches: {sorted(configs)}")
     return np.vstack(xs), np.concatenate(ys), max_cdgt.pop(), len(xs)
 
 
@@ -212,13 +208,13 @@ def run_evaluate(args) -> int:
     from lerobot_lang.ers.report import evaluate_folder, write_report
 
     if args.zero_below < 0:
-        raise _usage_error(f"--zero-below must be >= 0, got {args.zero_below}")
+        raise InputError(f"--zero-below must be >= 0, got {args.zero_below}")
     from lerobot_lang.ers.dataset import load_generation_config
 
     try:
         estimator = ErsEstimator.load(args.model)
     except (UntrustedModelError, ValueError) as error:
-        raise _usage_error(str(error)) from error
+        raise InputError(error) from error
     estimator.zero_below_steps = args.zero_below
     config, _ = load_generation_config(args.data)
     report = evaluate_folder(args.data, estimator, _empty_ers(config, args.cache, estimator.feature_names))
@@ -239,7 +235,7 @@ def run_plot(args) -> int:
     wanted = args.scenes if args.scenes else sorted(labels)[:4]
     missing = [i for i in wanted if i not in labels]
     if missing:
-        raise _usage_error(f"--scenes {missing} not labelled in {args.data}/scenes")
+        raise InputError(f"--scenes {missing} not labelled in {args.data}/scenes")
     estimator = None
     if args.model is not None:
         from lerobot_lang.ers.estimator import ErsEstimator, UntrustedModelError
@@ -247,7 +243,7 @@ def run_plot(args) -> int:
         try:
             estimator = ErsEstimator.load(args.model)
         except (UntrustedModelError, ValueError) as error:
-            raise _usage_error(str(error)) from error
+            raise InputError(error) from error
     config, _ = load_generation_config(args.data)
     if estimator is not None:
         _empty_ers(config, args.cache, estimator.feature_names)  # fails early if ERS_empty is not cached

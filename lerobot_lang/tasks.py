@@ -1,8 +1,23 @@
-"""Perturbation protocols of the lang_tabletop env; every switch is off by default."""
+"""Tasks, episode limits and perturbation protocols of ``lang_tabletop``: the one list of each.
+
+Dependency-free (no lerobot, gymnasium or mujoco), so the CLI flags, the builders, the bench and
+the env all derive their choices from here without importing the env.
+"""
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass, fields
+
+GYM_ID = "lerobot_lang/LangTabletop-v0"
+"""The gymnasium id of the env (registered by ``import lerobot_lang.envs``)."""
+TASKS = ("pick", "pour", "pick_pour", "push")
+"""The tabletop tasks (``--env.task``, ``build sim --task``); also the sentence actions."""
+CONTROL_HZ = 20
+"""Control rate of the sim and fps of its datasets (LanguagePolicies' scene runs at 20 Hz)."""
+MAX_EPISODE_STEPS = {"pick": 200, "pour": 200, "pick_pour": 360, "push": 200}
+"""Default TimeLimit per task in control steps (and the scripted expert's step budget)."""
+BENCH_TASKS = ("pick", "pour", "pick_pour")
+"""Tasks LanguagePolicies' metrics score (``bench lp --task``)."""
 
 DISTURBANCE_KINDS = ("move", "knock", "push")
 VOCABULARIES = ("train", "heldout")
@@ -88,3 +103,29 @@ def parse_protocols(items: list[str] | None) -> Protocol:
                 raise ValueError(f"protocol {name} is a switch; write just {name!r}")
             values[name] = True
     return Protocol(**values)
+
+
+# ---------------------------------------------------------------- bench presets
+
+BENCH_PROTOCOLS: dict[str, dict] = {
+    "benign": {},
+    "heldout": {"vocabulary": "heldout"},
+    "illumination": {"illumination": True},
+    "disturbance": {"disturbance": "move"},
+    "interjection": {"interjection": True},
+    "clutter": {"clutter": 2},
+    "push": {"disturbance": "push"},
+}
+"""``bench`` protocol presets: name -> the :class:`Protocol` fields it switches on."""
+DEFAULT_BENCH_PROTOCOLS = ("benign", "heldout", "illumination", "disturbance", "interjection")
+
+
+def bench_protocol(name: str) -> Protocol:
+    """The :class:`Protocol` of a bench preset."""
+    return Protocol(**BENCH_PROTOCOLS[name])
+
+
+def env_args(name: str) -> list[str]:
+    """The ``lerobot-eval`` flags of a bench preset, e.g. ``["--env.clutter=2"]``."""
+    return [f"--env.{key}={str(value).lower() if isinstance(value, bool) else value}"
+            for key, value in BENCH_PROTOCOLS[name].items()]

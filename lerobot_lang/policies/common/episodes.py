@@ -3,9 +3,10 @@
 LP trains on whole trajectories from their first step, padded to T (seed-systems-facts §1.6),
 while lerobot's sampler hands the policy single frames. The policy therefore reads the dataset
 once (:meth:`EpisodeCache.from_dataset`: the data parquet files under ``dataset_meta.root`` and the
-``meta/lerobot_lang/episodes.jsonl`` sidecar written by ``dataset_builders.writer``) and
-:meth:`EpisodeCache.draw` turns each sampled frame's ``episode_index`` into its whole episode.
-lerobot samples frames uniformly, so an episode is drawn in proportion to its length.
+episode entries of its sidecar, read by :mod:`lerobot_lang.sidecar`) and :meth:`EpisodeCache.draw`
+turns each sampled frame's ``episode_index`` into its whole episode. lerobot samples frames
+uniformly, so an episode is drawn in proportion to its length. FCVN and rvlnbert keep only each
+episode's first frame (:func:`first_frame_cache`) for LP's per-episode targets.
 
 Per episode, following LP's preprocessing (§1.6): the targets are the dataset's ``action`` rows
 (the commanded next joint state: what LP's rolled-by-one state is for), min-max normalised with
@@ -26,7 +27,6 @@ preprocessor keeps ``index`` and ``episode_index`` but drops ``frame_index``).
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -39,10 +39,11 @@ from torch import Tensor
 
 from lerobot_lang.language import ObjectSpec, parse_command
 from lerobot_lang.language.sentences import generate_paraphrases, make_spec
+from lerobot_lang.sidecar import EPISODES_FILE, episodes_path, read_episode_entries_or_none
 
-from .configuration_languagepolicies import OBS_OBJECTS
+from .constants import OBS_OBJECTS
+from .processor_minmax import lp_minmax_stats
 
-SIDECAR = Path("meta/lerobot_lang/episodes.jsonl")  # see dataset_builders/writer.py
 COLUMNS = (OBS_STATE, ACTION, OBS_OBJECTS, "episode_index", "frame_index", "index")
 
 
@@ -107,7 +108,7 @@ class EpisodeCache:
         for index, rows in _episode_rows(frames["episode_index"], frames["frame_index"]).items():
             first_index[index] = int(frames["index"][rows[0]])
             if index not in entries:
-                raise ValueError(f"episode {index} of {root} has no entry in {SIDECAR}")
+                raise ValueError(f"episode {index} of {root} has no entry in {EPISODES_FILE}")
             episode = {k: v[rows] for k, v in frames.items()}
             if split_subtasks and entries[index].get("subtasks"):
                 for sub in entries[index]["subtasks"]:
@@ -172,15 +173,20 @@ class EpisodeCache:
 FIRST_FRAME_T = 2  # a first-frame cache keeps 2 steps per episode: only frame 0 is read
 
 
-def first_frame_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float) -> EpisodeCache | None:
-    """Each training episode's first frame (start state, detections, target row) for policies that need
-    LP's per-episode targets but not whole trajectories (FCVN, rvlnbert); None without ``dataset_meta``."""
-    from .processor_languagepolicies import lp_minmax_stats
-
+def episode_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float, max_length: int,
+                  split_subtasks: bool = False) -> EpisodeCache | None:
+    """The training dataset's episodes, normalised with the processor's numbers (``lp_minmax_stats`` of
+    ``dataset_stats``, else of ``dataset_meta.stats``); None without ``dataset_meta`` (inference only)."""
     if dataset_meta is None:
         return None
     stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, min_norm_range)
-    return EpisodeCache.from_dataset(dataset_meta.root, stats, FIRST_FRAME_T)
+    return EpisodeCache.from_dataset(dataset_meta.root, stats, max_length, split_subtasks=split_subtasks)
+
+
+def first_frame_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float) -> EpisodeCache | None:
+    """Each training episode's first frame (start state, detections, target row) for policies that need
+    LP's per-episode targets but not whole trajectories (FCVN, rvlnbert); None without ``dataset_meta``."""
+    return episode_cache(dataset_meta, dataset_stats, min_norm_range, FIRST_FRAME_T)
 
 
 def _normalise(x: Tensor, low: np.ndarray, high: np.ndarray) -> Tensor:
@@ -215,12 +221,10 @@ def _numeric(column: pa.ChunkedArray) -> np.ndarray:
 
 
 def _read_sidecar(root: Path) -> dict[int, dict]:
-    path = root / SIDECAR
-    if not path.is_file():
-        raise FileNotFoundError(f"{path} is missing: LanguagePolicies trains on datasets built by `lerobot-lang build` "
-                                "(it needs each episode's target object and paraphrases)")
-    with path.open(encoding="utf-8") as f:
-        entries = [json.loads(line) for line in f if line.strip()]
+    entries = read_episode_entries_or_none(root)
+    if entries is None:
+        raise FileNotFoundError(f"{episodes_path(root)} is missing: LanguagePolicies trains on datasets built by "
+                                "`lerobot-lang build` (it needs each episode's target object and paraphrases)")
     return {int(e["episode_index"]): e for e in entries}
 
 

@@ -1,5 +1,8 @@
 """LP's language branch: sentence -> token ids -> word embeddings -> GRU -> last valid state.
 
+Shared by LanguagePolicies, FCVN (its attention module and Baseline 1's averaged embedding) and
+rvlnbert (MiniLM's token table), with :func:`batch_tasks`, the sentences of a lerobot batch.
+
 Token id 0 is padding *and* every unknown word, and the GRU skips id-0 tokens wherever they are
 (Keras ``mask_zero``, seed-systems-facts §1.2, §1.11): the valid tokens are moved to the front and
 run as packed sequences. Every vocabulary first cleans the sentence as LP does (lower-case, keep
@@ -31,10 +34,25 @@ from torch.nn.utils.rnn import pack_padded_sequence
 
 from lerobot_lang.language import describe_vocabulary, tokenize
 
-from .configuration_languagepolicies import LanguagePoliciesConfig
-
 PAD_ID = 0
 MINILM_TABLE_KEY = "embeddings.word_embeddings.weight"
+TEXT_ENCODERS = ("minilm", "glove", "learned")
+
+
+def check_text_encoder(text_encoder: str, glove_path: str | None) -> None:
+    """A config's ``text_encoder`` must be one of :data:`TEXT_ENCODERS`; "glove" needs its file."""
+    if text_encoder not in TEXT_ENCODERS:
+        raise ValueError(f"text_encoder must be one of {TEXT_ENCODERS}, got {text_encoder!r}")
+    if text_encoder == "glove" and not glove_path:
+        raise ValueError("text_encoder='glove' needs --policy.glove_path=<glove.6B.50d.txt>")
+
+
+def batch_tasks(batch: dict, batch_size: int) -> list[str]:
+    """The batch's sentences (lerobot passes ``task`` as a list of strings)."""
+    task = batch.get("task")
+    if task is None:
+        return [""] * batch_size
+    return [task] * batch_size if isinstance(task, str) else list(task)
 
 
 class MiniLMVocabulary:
@@ -94,9 +112,13 @@ class FrozenEmbedding(nn.Module):
 
 
 class LanguageEncoder(nn.Module):
-    """Sentences -> (N, language_units): embeddings of the valid tokens through a GRU, last state."""
+    """Sentences -> (N, language_units): embeddings of the valid tokens through a GRU, last state.
 
-    def __init__(self, config: LanguagePoliciesConfig):
+    ``config`` has LanguagePoliciesConfig's language fields (``text_encoder``, ``glove_path``,
+    ``glove_max_words``, ``learned_embedding_dim``, ``max_tokens``, ``language_units``).
+    """
+
+    def __init__(self, config):
         super().__init__()
         self.max_tokens = config.max_tokens
         if config.text_encoder == "learned":

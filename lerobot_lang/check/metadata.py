@@ -1,0 +1,60 @@
+"""``metadata``: ``meta/info.json`` loads as lerobot's ``DatasetInfo``; ``meta/stats.json``,
+``meta/tasks.parquet`` and ``meta/episodes/`` are there; the info totals match the data.
+
+Every other family needs what this one reads, so it always runs first.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lerobot_lang.check import lerobot_compat
+from lerobot_lang.check.data import rel
+from lerobot_lang.check.report import ERROR, Collector
+
+EPISODE_COLUMNS = ("episode_index", "length", "dataset_from_index", "dataset_to_index", "data/chunk_index",
+                   "data/file_index")
+
+
+def load(root: Path, out: Collector):
+    """(info, episodes metadata columns, stats), or None when the metadata cannot be read at all."""
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    try:
+        info = lerobot_compat.load_info(root)
+    except (ValueError, TypeError, KeyError) as error:
+        out.add("metadata", ERROR, "meta/info.json", "", f"lerobot cannot read it: {error}")
+        return None
+    stats = None
+    try:
+        stats = lerobot_compat.load_stats(root)
+    except (ValueError, TypeError) as error:
+        out.add("metadata", ERROR, "meta/stats.json", "", f"lerobot cannot read it: {error}")
+    if stats is None and not (root / "meta" / "stats.json").is_file():
+        out.add("metadata", ERROR, "meta/stats.json", "", "missing")
+    if not (root / "meta" / "tasks.parquet").is_file():
+        out.add("metadata", ERROR, "meta/tasks.parquet", "", "missing")
+    paths = sorted((root / "meta" / "episodes").glob("*/*.parquet"))
+    if not paths:
+        out.add("metadata", ERROR, "meta/episodes", "", "no episode metadata parquet files")
+        return None
+    tables = []
+    for path in paths:
+        table = pq.read_table(path)
+        tables.append(table.select([c for c in table.column_names if not c.startswith("stats/")]))
+    episodes = pa.concat_tables(tables, promote_options="permissive").to_pydict()
+    missing = [c for c in EPISODE_COLUMNS if c not in episodes]
+    if missing:
+        out.add("metadata", ERROR, rel(root, paths[0]), ", ".join(missing), "missing episode metadata columns")
+        return None
+    episodes["_file"] = [rel(root, p) for p, t in zip(paths, tables, strict=True) for _ in range(t.num_rows)]
+    return info, episodes, stats or {}
+
+
+def check_totals(info, out: Collector) -> None:
+    """``total_episodes`` and ``total_frames`` of ``meta/info.json`` against the report's counts."""
+    report = out.report
+    for name, actual in (("total_episodes", report.episodes), ("total_frames", report.frames)):
+        if getattr(info, name) != actual:
+            out.add("metadata", ERROR, "meta/info.json", name, f"says {getattr(info, name)}, the dataset has {actual}")

@@ -1,0 +1,73 @@
+"""``lerobot-lang bench lp``: a policy under the lang_tabletop protocols, scored with LanguagePolicies' metrics."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from lerobot_lang.cli.parsing import require_checkpoint
+from lerobot_lang.errors import InputError
+from lerobot_lang.tasks import BENCH_PROTOCOLS, BENCH_TASKS, DEFAULT_BENCH_PROTOCOLS
+
+EXAMPLES = """\
+examples:
+  lerobot-lang bench lp --policy outputs/train/lp/checkpoints/last/pretrained_model --out outputs/bench/lp
+  lerobot-lang bench lp --policy CKPT --out DIR --protocols benign,heldout --episodes 20 --policy-arg=--policy.mc_samples=50
+  lerobot-lang bench lp --policy CKPT --out DIR --protocols interjection --episodes 4 --rrd 1   # + .rrd per rollout
+  lerobot-lang bench lp --policy CKPT --out DIR --task pick --protocols benign,clutter,push --episodes 50 \
+      --policy-arg=--env.observation_height=64 --policy-arg=--env.observation_width=64   # a 64x64-camera policy
+
+For each protocol it runs lerobot-eval (with --env.record_dir) and writes DIR/results.{md,json,png}
+with LP's metrics beside the LP paper's numbers.
+"""
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "bench", help="score a policy under the lang_tabletop protocols with LP's metrics",
+        description="Run lerobot-eval over lang_tabletop protocols and tabulate LanguagePolicies' metrics\n"
+        "(Pick, Pour, Seq, Dtc, PIn, QDif, MAE, Dst, per-feature pour success) beside the paper's, with the\n"
+        "success rate, nDTW / SDTW of the TCP path against the scripted expert's on the same scene (d_th 0.1 m)\n"
+        "the share of episodes a disturbance actually hit, and the success rate among those (recovered).",
+        epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("suite", choices=["lp"], help="the metric suite (lp: LanguagePolicies')")
+    parser.add_argument("--policy", required=True, type=Path, metavar="CKPT", help="a pretrained_model folder")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="where results and eval runs go")
+    parser.add_argument("--protocols", default=",".join(DEFAULT_BENCH_PROTOCOLS),
+                        help=f"comma-separated, from {','.join(BENCH_PROTOCOLS)} (default {','.join(DEFAULT_BENCH_PROTOCOLS)})")
+    parser.add_argument("--task", default="pick_pour", choices=BENCH_TASKS, help="the task (default pick_pour)")
+    parser.add_argument("--episodes", type=int, default=100, help="test scenes per protocol (default 100)")
+    parser.add_argument("--batch-size", type=int, default=2, help="parallel envs in lerobot-eval (default 2)")
+    parser.add_argument("--subtask-commands", action="store_true",
+                        help="pick_pour: give LP's two commands in turn (pick, then pour) instead of one sentence")
+    parser.add_argument("--policy-arg", action="append", default=[], metavar="ARG",
+                        help="extra lerobot-eval argument, e.g. --policy-arg=--policy.mc_samples=50 (repeatable)")
+    parser.add_argument("--rrd", type=int, default=0, metavar="N",
+                        help="also write rerun recordings (camera, detections, language, actions, and the policy's "
+                        "attention, phase and predictions) of the first N rollouts of each eval env to "
+                        "DIR/<protocol>/rrd/ (default 0: none)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    protocols = [p.strip() for p in args.protocols.split(",") if p.strip()]
+    unknown = sorted(set(protocols) - set(BENCH_PROTOCOLS))
+    if unknown or not protocols:
+        raise InputError(f"unknown protocol(s) {unknown or protocols}; choose from {', '.join(BENCH_PROTOCOLS)}")
+    if args.episodes < 1 or args.batch_size < 1 or args.rrd < 0:
+        raise InputError("--episodes and --batch-size must be at least 1, --rrd at least 0")
+    require_checkpoint(args.policy)
+    from lerobot_lang.bench import bench_lp
+
+    args.out.mkdir(parents=True, exist_ok=True)
+    tables = bench_lp(args.policy, args.out, protocols, args.task, args.episodes, args.batch_size, args.policy_arg,
+                      command="lerobot-lang " + " ".join(sys.argv[1:]), subtask_commands=args.subtask_commands,
+                      rrd=args.rrd)
+    for name, table in tables.items():
+        print(f"{name:>12}: success {table['success']:.2f}  Pick {table['Pick']:.2f}  Pour {table['Pour']:.2f}  "
+              f"Seq {table['Seq']:.2f}  ({table['episodes']} episodes)")
+    for rrd in sorted(args.out.glob("*/rrd/*.rrd")) if args.rrd else []:
+        print(f"recording: {rrd.resolve()}")
+    print(f"tables: {(args.out / 'results.md').resolve()}  chart: {(args.out / 'results.png').resolve()}")
+    return 0

@@ -1,0 +1,74 @@
+"""``lerobot-lang build sim``: scripted-expert demos of the tabletop as a LeRobot dataset."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from lerobot_lang.cli.parsing import parse_camera_size
+from lerobot_lang.errors import InputError
+from lerobot_lang.tasks import TASKS, parse_protocols
+
+EXAMPLES = """\
+protocols (repeat --protocol for several):
+  clutter[=N]                 N real 3D distractors, 0..8 (bare: 2)
+  disturbance[=move|push|knock]
+                              the target is moved mid-episode; or (TFA) the cup is pushed away as the
+                              gripper closes (push), or taken from the gripper once lifted (knock) (bare: move)
+  illumination                random light colour and direction
+  vocabulary=train|heldout    train words or LanguagePolicies' held-out test words
+  interjection                the command changes to another target mid-episode
+  visual_distractor           a textured box crosses the camera view once, touching nothing
+
+examples:
+  lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/tabletop_pick
+  lerobot-lang build sim --task pour --episodes 100 --seed 1 --out data/pour_clutter \\
+      --workers 2 --protocol clutter=3 --protocol illumination
+  lerobot-lang build sim --task push --episodes 20 --seed 0 --out data/push --camera-size 96x128 --overwrite
+
+The dataset loads with LeRobotDataset(repo_id, root=OUT, video_backend="pyav") and trains with
+lerobot-train --dataset.repo_id=REPO_ID --dataset.root=OUT --dataset.video_backend=pyav.
+"""
+
+
+def add_parser(sources: argparse._SubParsersAction) -> None:
+    parser = sources.add_parser(
+        "sim",
+        help="scripted-expert demos in the MuJoCo tabletop",
+        description="Record successful scripted-expert demos of one tabletop task as a LeRobot dataset. "
+        "Failed expert rollouts are re-drawn; the expert success rate is printed at the end.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--task", required=True, choices=TASKS, help="the task to demonstrate")
+    parser.add_argument("--episodes", required=True, type=int, metavar="N", help="number of successful demos to keep")
+    parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed: same seed, same demos (default 0)")
+    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="dataset directory to create")
+    parser.add_argument(
+        "--workers", type=int, default=1, metavar="K", help="worker processes, one shard of episodes each (default 1)"
+    )
+    parser.add_argument(
+        "--camera-size", type=parse_camera_size, default=(128, 128), metavar="HxW", help="image size (default 128x128)"
+    )
+    parser.add_argument(
+        "--protocol", action="append", default=[], metavar="NAME[=VALUE]", help="perturbation protocol (see below)"
+    )
+    parser.add_argument(
+        "--overwrite", action="store_true", help="replace an existing dataset at --out once the new one is complete"
+    )
+    parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
+    parser.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from dataset_builders.sim import build_sim
+
+    try:
+        protocol = parse_protocols(args.protocol)
+    except ValueError as error:
+        raise InputError(error) from error
+    report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=args.out, workers=args.workers,
+                       camera_size=args.camera_size, protocol=protocol, overwrite=args.overwrite,
+                       repo_id=args.repo_id)
+    print(report.summary())
+    return 0

@@ -1,0 +1,154 @@
+"""Configuration base of the VAE-GAN + LSTM-MDN family (``vaegan_mdn``, ``tfa``, ``asor_ia``, ``asor_ea``).
+
+:class:`VaeGanMdnBaseConfig` holds the fields the four policy types share (not a policy type itself);
+the training and inference they share is :mod:`.modeling_vaegan_base`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+from lerobot.utils.constants import ACTION, OBS_STATE
+
+from lerobot_lang.policies.common.constants import OBS_OBJECTS, TOP_CAMERA
+from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
+
+
+@dataclass
+class VaeGanMdnBaseConfig(PreTrainedConfig):
+    """Fields shared by the four VAE-GAN + LSTM-MDN policies (not a policy type itself).
+
+    Sizes: the authors use 128x128 frames, d_z = 64 and a density-8 conv tower (widths
+    128-256-512-1024, §3.3); on our 2-core CPU budget we keep d_z = 64 and the 4-level tower but
+    default to widths 16-32-64-64 (~1/16 of theirs) on 64x64 frames; any H, W divisible by 16 works.
+    """
+
+    n_obs_steps: int = 1
+    """One observation per inference step (the LSTM carries the history)."""
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
+    """Images stay in [0, 1] (the generator's sigmoid range); state and action min-max to [-1, 1]
+    with one shared range (``common.processor_minmax``). Only ``observation.state`` among the
+    observations is normalised; the detection rows stay raw."""
+    camera_key: str = TOP_CAMERA
+    """The camera the policy sees (the lang_tabletop env's ``top``)."""
+
+    # Visual network.
+    latent_dim: int = 64
+    """d_z, the primary latent encoding (ASOR/Pay-Attention 64; [56] used 256)."""
+    widths: tuple[int, int, int, int] = (16, 32, 64, 64)
+    """Channels of the four stride-2 conv levels of E, G (mirrored) and D (authors 128-256-512-1024)."""
+    task_channels: int = 8
+    """Feature maps the task one-hot is mapped to inside a task-conditioned encoder (Pay-Attention 7)."""
+
+    # Motor network.
+    motor_hidden: int = 100
+    """LSTM width of each of the 3 layers (ASOR code 100; its README says 64)."""
+    mdn_components: int = 20
+    """K Gaussians of the MDN (TFA chapter: 20; the code uses 10 to train and 20 on the robot)."""
+    motor_uses_state: bool = True
+    """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
+    proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
+    residual_action: bool = True
+    """Our addition (not the authors'): the MDN means are offsets from the current normalised state,
+    i.e. the motor network predicts the next command's change. State and action share one min-max
+    range (``common.processor_minmax``), so state + offset is the next command exactly. With absolute
+    means a 400-step CPU run drifted 0.105 rad/step off the demos while "repeat the state" is 0.024
+    off (RESULTS.md). Needs the state's first dims to be the action's joints (true in lang_tabletop)."""
+    sequence_length: int = 4
+    """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
+    memory_reset_every: int = 60
+    """Inference: reset the LSTM state every this many steps (authors 60)."""
+    min_norm_range: float = 0.05
+    """Min-max ranges narrower than this (a joint that never moves) are widened to it."""
+
+    # Loss weights (L_G = L_GD + L_rec + L_prior + L_motor, eq 4.9 text; ours, see the README: the
+    # authors' weights are tied to their per-128x128x3x60 normalisers, §3.4).
+    adversarial_weight: float = 0.1
+    """L_GD (eqs 4.5 / 5.4): the generator's images must be classified as the target's shape/colour."""
+    feature_matching_weight: float = 1.0
+    """L_fea (eqs 4.6 / 5.6): MSE of D's last conv features of generated vs real images."""
+    reconstruction_weight: float = 10.0
+    """L_rec (eqs 4.8 / 5.5): per-pixel MSE of each reconstruction against its target."""
+    prior_weight: float = 1e-3
+    """L_prior (eqs 4.7 / 5.7): KL(E(x) || N(0, 1)), summed over d_z."""
+    motor_weight: float = 1.0
+    """L_motor (eq 4.9): MDN negative log-likelihood of the next command (normalised joints)."""
+
+    # Optimisers (Pay-Attention code: Adam 1e-4, weight decay 1e-5, §4.1).
+    optimizer_lr: float = 1e-4
+    """Adam learning rate of E, G, the motor network (and attention): lerobot's optimizer."""
+    optimizer_betas: tuple[float, float] = (0.9, 0.999)
+    """Adam betas of both optimisers."""
+    optimizer_weight_decay: float = 1e-5
+    """Adam weight decay (authors 1e-5 on all nets)."""
+    optimizer_grad_clip_norm: float = 100.0
+    """lerobot's gradient clipping of the G/E/motor step (0 disables). One norm covers E, G and the
+    motor net; at 10 the MDN's gradient (norm 57-96 in a first run) scaled the visual nets' share
+    down 6-10x, so the default leaves room above the usual norm."""
+    discriminator_lr: float = 1e-4
+    """Learning rate of the discriminator's private Adam (stepped inside ``forward``)."""
+
+    def __post_init__(self):
+        super().__post_init__()
+        if self.sequence_length < 1 or self.memory_reset_every < 1:
+            raise ValueError("sequence_length and memory_reset_every must be >= 1")
+        if self.n_obs_steps != 1:
+            raise ValueError(f"the VAE-GAN family reads one observation per step, got n_obs_steps={self.n_obs_steps}")
+
+    @property
+    def training_streams(self) -> tuple[str, ...]:
+        """Suffixes of the extra camera streams (``<camera_key><suffix>``) that training needs."""
+        return ()
+
+    def stream_key(self, suffix: str) -> str:
+        return f"{self.camera_key}{suffix}"
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        return AdamConfig(lr=self.optimizer_lr, betas=self.optimizer_betas, weight_decay=self.optimizer_weight_decay,
+                          grad_clip_norm=self.optimizer_grad_clip_norm)
+
+    def get_scheduler_preset(self) -> None:
+        return None
+
+    def validate_features(self) -> None:
+        missing = [k for k in (self.camera_key, OBS_STATE, OBS_OBJECTS) if k not in self.input_features]
+        if missing:
+            raise ValueError(f"{self.type} needs the inputs {missing}; got {sorted(self.input_features)}")
+        camera = self.input_features[self.camera_key]
+        if camera.type != FeatureType.VISUAL or len(camera.shape) != 3 or camera.shape[1] % 16 or camera.shape[2] % 16:
+            raise ValueError(f"{self.camera_key} must be a (C, H, W) image with H, W divisible by 16, got {camera.shape}")
+        for key in map(self.stream_key, self.training_streams):
+            if key not in self.input_features or self.input_features[key].shape != camera.shape:
+                raise ValueError(f"{self.type} trains on {key} with the shape of {self.camera_key} {camera.shape} "
+                                 "(made by `lerobot-lang augment asor`); it is missing or shaped differently")
+        if self.action_feature is None:
+            raise ValueError(f"{self.type} needs an {ACTION!r} output feature")
+        if self.residual_action and self.state_dim < self.action_dim:
+            raise ValueError(f"residual_action needs observation.state ({self.state_dim}) to hold the "
+                             f"{self.action_dim} action joints; set --policy.residual_action=false")
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        return tuple(self.input_features[self.camera_key].shape)
+
+    @property
+    def state_dim(self) -> int:
+        return self.input_features[OBS_STATE].shape[0]
+
+    @property
+    def action_dim(self) -> int:
+        return self.action_feature.shape[0]
+
+    @property
+    def observation_delta_indices(self) -> list[int] | None:
+        return list(range(1 - self.sequence_length, 1)) if self.sequence_length > 1 else None
+
+    @property
+    def action_delta_indices(self) -> list[int] | None:
+        return self.observation_delta_indices
+
+    @property
+    def reward_delta_indices(self) -> None:
+        return None
