@@ -99,6 +99,7 @@ def pick_frames(dataset, count: int, seed: int) -> list[int]:
 def load_batch(dataset, indices: list[int], camera_key: str) -> dict:
     items = [dataset[i] for i in indices]
     batch = {key: torch.stack([item[key] for item in items]) for key in (camera_key, f"{camera_key}_asor_da", OBJECTS)}
+    batch[OBJECTS] = batch[OBJECTS].reshape(len(items), -1, 5)  # the dataset's (30,) rows as (6, 5)
     batch["task"] = [item["task"] for item in items]
     return batch
 

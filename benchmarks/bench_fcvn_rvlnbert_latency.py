@@ -21,7 +21,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
-from lerobot_lang.policies.common.constants import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
 from lerobot_lang.policies.rvlnbert import RVLNBertConfig, RVLNBertPolicy
 
 CAMERA = "observation.images.top"
@@ -31,7 +31,7 @@ SCENE = torch.tensor([[21, 0.4, 0.1, 0.5, 0.2], [23, 0.4, 0.7, 0.5, 0.8], [2, 0.
 
 
 def features(camera: int) -> tuple[dict, dict]:
-    inputs = {OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)), OBS_OBJECTS: PolicyFeature(FeatureType.STATE, (6, 5)),
+    inputs = {OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)), OBS_OBJECTS: PolicyFeature(FeatureType.STATE, OBJECTS_SHAPE),
               CAMERA: PolicyFeature(FeatureType.VISUAL, (3, camera, camera))}
     return inputs, {ACTION: PolicyFeature(FeatureType.ACTION, (7,))}
 
@@ -41,7 +41,7 @@ def time_steps(policy, camera: int, steps: int) -> tuple[np.ndarray, np.ndarray]
     policy.reset()
     times, cpu = [], []
     for _ in range(steps):
-        obs = {CAMERA: torch.rand(1, 3, camera, camera), OBS_STATE: torch.zeros(1, 7), OBS_OBJECTS: SCENE[None].clone(),
+        obs = {CAMERA: torch.rand(1, 3, camera, camera), OBS_STATE: torch.zeros(1, 7), OBS_OBJECTS: SCENE.reshape(1, -1).clone(),
                "task": ["pick up the red cup"]}
         start, start_cpu = time.perf_counter(), time.process_time()
         policy.select_action(obs)

@@ -17,7 +17,7 @@ import torch
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
 from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import LanguagePoliciesConfig
 from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesPolicy, mc_step_loop
 
@@ -27,7 +27,7 @@ SCENE = torch.tensor([[21, 0.4, 0.1, 0.5, 0.2], [23, 0.4, 0.7, 0.5, 0.8], [2, 0.
 
 def time_steps(policy, steps: int) -> np.ndarray:
     policy.reset()
-    obs = {OBS_STATE: torch.zeros(1, 7), OBS_OBJECTS: SCENE[None].clone(), "task": ["pick up the red cup"]}
+    obs = {OBS_STATE: torch.zeros(1, 7), OBS_OBJECTS: SCENE.reshape(1, -1).clone(), "task": ["pick up the red cup"]}
     times = []
     for _ in range(steps):
         t0 = time.perf_counter()
@@ -49,7 +49,7 @@ def main() -> None:
     else:
         config = LanguagePoliciesConfig(
             device="cpu", mc_samples=args.mc_samples,
-            input_features={OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)), OBS_OBJECTS: PolicyFeature(FeatureType.STATE, (6, 5))},
+            input_features={OBS_STATE: PolicyFeature(FeatureType.STATE, (7,)), OBS_OBJECTS: PolicyFeature(FeatureType.STATE, OBJECTS_SHAPE)},
             output_features={ACTION: PolicyFeature(FeatureType.ACTION, (7,))})
         policy = LanguagePoliciesPolicy(config)
     policy.eval()

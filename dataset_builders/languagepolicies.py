@@ -9,10 +9,10 @@ Per episode:
 * ``observation.state`` float32[7] = ``state/raw`` columns [0..5, 30] (six UR5 joints in rad and the
   gripper), one frame per recorded sim step; ``action`` = the next frame's state, as LP trains
   (``robot/trajectory/out``); the last frame's action is its own state (LP repeats the last row).
-* ``observation.objects`` float32[6,5], LP's detection rows ``[class_id, ymin, xmin, ymax, xmax]``,
-  the same on every frame. Only the class ids are derivable from the scene (``ints``: bowl id = class
-  id, cup id + 20, as LP's one-hot); the boxes are 0 because LP's camera calibration is only in the
-  GDrive scene file. Rows follow ``ints`` (bowls, then cups); unused rows are all 0.
+* ``observation.objects`` float32[30], LP's 6 detection rows ``[class_id, ymin, xmin, ymax, xmax]``
+  flattened (names ``row0.class_id`` ... ``row5.xmax``), the same on every frame. Only the class ids
+  are derivable from the scene (``ints``: bowl id = class id, cup id + 20, as LP's one-hot); the
+  boxes are 0 because LP's camera calibration is only in the GDrive scene file. Rows follow ``ints`` (bowls, then cups); unused rows are all 0.
 * ``task`` = ``voice`` (LP's own sentence, verbatim). One ``subtask`` row (the sentence, from frame 0)
   and a spec (:class:`~lerobot_lang.language.sentences.TaskSpec`: action pick | pour, the target's
   index in the spec's ``scene`` (object dicts, as the sim's), amount "little" if ``amount`` < 150
@@ -63,12 +63,13 @@ from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import ObjectSpec, object_from_class_id
 from lerobot_lang.language.sentences import TaskSpec
+from lerobot_lang.policies.common.constants import N_DETECTIONS, OBJECTS_SHAPE, OBS_OBJECTS, object_feature_names
 
 DEFAULT_FPS = 20
 STATE_COLUMNS = [0, 1, 2, 3, 4, 5, 30]  # six joint positions + gripper position (facts §1.6)
 RAW_STATE_WIDTH = 32
 IMAGE_SHAPE = (320, 569, 3)
-MAX_OBJECTS = 6  # LP's detector slots
+MAX_OBJECTS = N_DETECTIONS  # LP's detector slots
 PHASES = {"1": "pick", "2": "pour"}
 PHASE_TARGET_TYPE = {"pick": "cup", "pour": "bowl"}
 LITTLE_BELOW_DEGREES = 150  # voice.py: amount < 150 -> "little"
@@ -78,11 +79,7 @@ PICKLE_SUFFIXES = (".pkl", ".pickle")
 FEATURES = {
     "observation.state": {"dtype": "float32", "shape": (7,), "names": ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]},
     "action": {"dtype": "float32", "shape": (7,), "names": ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]},
-    "observation.objects": {
-        "dtype": "float32",
-        "shape": (MAX_OBJECTS, 5),
-        "names": ["class_id", "ymin", "xmin", "ymax", "xmax"],
-    },
+    OBS_OBJECTS: {"dtype": "float32", "shape": OBJECTS_SHAPE, "names": object_feature_names(MAX_OBJECTS)},
 }
 
 
@@ -287,7 +284,7 @@ def subtask_record(source: SubtaskFile):
         frames={
             "observation.state": state,
             "action": np.concatenate([state[1:], state[-1:]]),  # next state; the last frame holds
-            "observation.objects": np.repeat(detection_rows(scene)[None], length, axis=0),
+            OBS_OBJECTS: np.repeat(detection_rows(scene).reshape(1, -1), length, axis=0),  # (length, 30)
         },
         task=voice,
         spec={**spec.to_dict(), "scene": [obj.to_dict() for obj in scene]},  # as the sim's specs

@@ -3,15 +3,20 @@
 What a build leaves at OUT: lerobot's own layout (``meta/info.json``, ``stats.json``,
 ``tasks.parquet``, ``episodes/``; ``data/chunk-*/file-*.parquet`` with the frames and lerobot's
 ``language_persistent`` / ``language_events`` columns; ``videos/observation.images.<cam>/...``), plus
-our sidecar with one task-spec entry per episode, the build record and the files stored once per
-episode (a :class:`RecordWithFiles`' ``files``, e.g. LanguagePolicies' single image). The sidecar's
-layout, and why it is a sidecar, is :mod:`lerobot_lang.sidecar`'s business.
+our sidecar with one task-spec entry per episode, the build record (with the sidecar's
+``format_version``) and the files stored once per episode (a :class:`RecordWithFiles`' ``files``,
+e.g. LanguagePolicies' single image). The sidecar's layout, and why it is a sidecar, is
+:mod:`lerobot_lang.sidecar`'s business.
 
-lerobot 0.6.1 edit tools on these datasets: ``info`` and ``remove_feature`` work; ``delete_episodes``,
-``split`` and ``merge`` fail on any >=2-D numeric feature such as ``observation.objects`` (6,5)
-(pandas cannot filter or re-encode ``datasets``' ArrayND columns), so shard merging below works
-around it. ``lerobot-dataset-viz`` fails on any dataset with language columns (torch's
-default_collate); visualise a ``remove_feature`` copy without them.
+Every frame also gets its episode's uid in the int64 column ``episode_uid``
+(:data:`lerobot_lang.sidecar.EPISODE_UID_FEATURE`; a content hash, recorded in the entry too), so
+that ``lerobot-lang check`` and ``lerobot-lang repair`` can map the episodes of a copy edited by
+lerobot's tools back to their entries. Numeric features are 1-D (``observation.objects`` is
+float32[30], one name per field): lerobot 0.6.1's ``lerobot-edit-dataset`` ``delete_episodes``,
+``split`` and ``merge`` fail on >=2-D numeric features (pandas cannot filter or re-encode
+``datasets``' ArrayND columns); with 1-D features they, ``info`` and ``remove_feature`` all work,
+and shards merge with lerobot's ``aggregate_datasets`` as is. ``lerobot-dataset-viz`` fails on any
+dataset with language columns (torch's default_collate); visualise a ``remove_feature`` copy without them.
 
 Language columns are lerobot's (``lerobot.datasets.language``), written the way ``lerobot-annotate``
 writes them: rows are staged with ``EpisodeStaging``, checked with ``StagingValidator`` and written
@@ -71,13 +76,19 @@ from tqdm import tqdm
 
 from lerobot_lang import sidecar
 from lerobot_lang.envs.episode import EpisodeRecord
+from lerobot_lang.policies.common.constants import (
+    OBJECT_ROW_DIM,
+    OBS_OBJECTS,
+    object_feature_names,
+    objects_shape_problem,
+)
 from lerobot_lang.publish import prepare_output, publish, workspace_for
 
 DEFAULT_ROBOT_TYPE = "ur5_lang_tabletop"
 AV1_MIN_HEIGHT = 32
 MAX_EPISODE_FRAMES = 100_000  # the streaming encoder's queue size: no episode may overflow it
 STATE_NAMES = ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]
-OBJECT_FIELDS = ["class_id", "ymin", "xmin", "ymax", "xmax"]
+OBJECT_FIELDS = object_feature_names()  # row0.class_id, row0.ymin, ..., row5.xmax
 IMAGE_PREFIX = "observation.images."
 VERSIONED_PACKAGES = ("lerobot_policy_lang", "lerobot", "mujoco", "numpy", "torch", "av", "pyarrow")
 RecordsFactory = Callable[[Sequence[int]], Iterable[EpisodeRecord]]
@@ -113,6 +124,8 @@ def features_from_record(record: EpisodeRecord) -> dict:
     features = {}
     for key, array in record.frames.items():
         shape = tuple(int(n) for n in array.shape[1:])
+        if key == OBS_OBJECTS and (problem := objects_shape_problem(shape)):
+            raise ValueError(problem)
         if key.startswith(IMAGE_PREFIX):
             features[key] = {"dtype": "video", "shape": shape, "names": ["height", "width", "channels"]}
         else:
@@ -254,8 +267,8 @@ def _without_progress_bars(descs: Sequence[str]) -> Iterator[None]:
 def _default_names(key: str, shape: tuple[int, ...]) -> list[str] | None:
     if key in ("observation.state", "action") and shape == (len(STATE_NAMES),):
         return list(STATE_NAMES)
-    if key == "observation.objects" and shape[-1:] == (len(OBJECT_FIELDS),):
-        return list(OBJECT_FIELDS)
+    if key == OBS_OBJECTS and len(shape) == 1 and shape[0] % OBJECT_ROW_DIM == 0:
+        return object_feature_names(shape[0] // OBJECT_ROW_DIM)
     return None
 
 
@@ -276,10 +289,12 @@ def _write_frames(
     if first is None:
         raise ValueError(f"no episodes to write into {root}")
     features = options.features or features_from_record(first)
+    if sidecar.EPISODE_UID_FEATURE in features:
+        raise ValueError(f"{sidecar.EPISODE_UID_FEATURE!r} is the writer's own column; records may not have it")
     dataset = LeRobotDataset.create(
         repo_id=options.repo_id,
         fps=options.fps,
-        features=features,
+        features={**features, sidecar.EPISODE_UID_FEATURE: dict(sidecar.EPISODE_UID_SPEC)},
         root=root,
         robot_type=options.robot_type,
         use_videos=True,
@@ -293,9 +308,10 @@ def _write_frames(
     try:
         for index, record in enumerate(itertools.chain([first], records)):
             _check_record(record, features, index)
-            _add_episode(dataset, record)
+            entry = _episode_entry(record, index)
+            _add_episode(dataset, record, entry["uid"])
             _write_episode_files(root, record, index)
-            entries.append(_episode_entry(record, index))
+            entries.append(entry)
             bar.update()
     except BaseException:
         if dataset.has_pending_frames():
@@ -330,10 +346,11 @@ def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
         raise ValueError(f"{where}: interjections must be on distinct frames within 0..{record.length - 1}")
 
 
-def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord) -> None:
+def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord, uid: int) -> None:
+    episode_uid = np.array([uid], dtype=np.int64)
     for t in range(record.length):
         frame = {key: array[t] for key, array in record.frames.items()}
-        dataset.add_frame({**frame, "task": record.task})
+        dataset.add_frame({**frame, sidecar.EPISODE_UID_FEATURE: episode_uid, "task": record.task})
     dataset.save_episode()
 
 
@@ -351,7 +368,7 @@ def _write_episode_files(root: Path, record: EpisodeRecord, index: int) -> None:
 
 
 def _episode_entry(record: EpisodeRecord, index: int) -> dict:
-    """The JSON-able sidecar entry of one episode (also the input of its language rows)."""
+    """The JSON-able sidecar entry of one episode (also the input of its language rows), with its uid."""
     entry = {
         "episode_index": index,
         "length": record.length,
@@ -362,8 +379,10 @@ def _episode_entry(record: EpisodeRecord, index: int) -> dict:
         "subtasks": [asdict(s) for s in record.subtasks],
         "interjections": [asdict(i) for i in record.interjections],
         "info": record.info,
+        "files": sorted(getattr(record, "files", {})),
     }
-    return json.loads(json.dumps(entry, default=_json_default))
+    entry = json.loads(json.dumps(entry, default=_json_default))
+    return {**entry, "uid": sidecar.episode_uid(entry, record.frames)}
 
 
 def _json_default(value):
@@ -388,9 +407,7 @@ def _write_shard(
     """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
     desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
     with _quiet_build():
-        entries = _write_frames(make_records(indices), root, options, desc=desc, position=position, total=len(indices))
-        _rewrite_data_files(root, _without_extension_types)
-    return entries
+        return _write_frames(make_records(indices), root, options, desc=desc, position=position, total=len(indices))
 
 
 def _write_shards(
@@ -426,11 +443,12 @@ def _write_shards(
 def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
     """Merge the shards with lerobot's ``aggregate_datasets``, then restore lerobot's frame schema.
 
-    ``aggregate_datasets`` passes data through pandas, where the pandas dtype of ``datasets``'
-    ArrayND extension columns (our ``observation.objects`` (6,5)) cannot go back to Arrow ("Did not
-    pass numpy.dtype object"). So shards store those columns as plain nested lists, and the merged
-    data is cast back to the schema ``LeRobotDataset.create`` writes: the data parquet of a sharded
-    build is byte-identical to the in-process build's.
+    ``aggregate_datasets`` passes data through pandas and writes the 1-D vectors (``observation.state``,
+    ``observation.objects``, ...) back as variable-size lists, where ``LeRobotDataset.create`` writes
+    fixed-size lists; the merged data is cast back to the created schema, so the data parquet of a
+    sharded build is byte-identical to the in-process build's. (With only 1-D numeric features the
+    merge itself needs no workaround; the shards' former ArrayND rewrite for the 2-D
+    ``observation.objects`` is gone.)
     """
     with _without_progress_bars(MERGE_BARS):
         aggregate_datasets(
@@ -453,16 +471,6 @@ def _merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:
                 raise ValueError(f"two episodes have the episode file {path.relative_to(source).as_posix()!r}")
             target.parent.mkdir(parents=True, exist_ok=True)
             os.replace(path, target)
-
-
-def _without_extension_types(table: pa.Table) -> pa.Table:
-    columns = [
-        pa.chunked_array([chunk.storage for chunk in column.chunks], type=column.type.storage_type)
-        if isinstance(column.type, pa.ExtensionType)
-        else column
-        for column in table.columns
-    ]
-    return pa.Table.from_arrays(columns, names=table.column_names)
 
 
 def _rewrite_data_files(root: Path, transform: Callable[[pa.Table], pa.Table]) -> None:
@@ -529,6 +537,7 @@ def _info_features(dataset: Path) -> dict:
 def _build_json(options: _WriteOptions, command: str, build_info: dict | None, entries: list[dict]) -> dict:
     return {
         "command": command,
+        "format_version": sidecar.FORMAT_VERSION,
         "repo_id": options.repo_id,
         "fps": options.fps,
         "robot_type": options.robot_type,

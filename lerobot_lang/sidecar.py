@@ -5,8 +5,9 @@ This module is the only one that spells the sidecar's paths; everything else goe
 Layout (under a dataset root; everything else is lerobot's own layout)::
 
     meta/lerobot_lang/episodes.jsonl   one EpisodeEntry per line, in episode order (the task spec)
-    meta/lerobot_lang/build.json       {"command", "repo_id", "fps", "robot_type", "total_episodes",
-                                        "total_frames", "versions", "builder", ...builder params}
+    meta/lerobot_lang/build.json       {"command", "format_version", "repo_id", "fps", "robot_type",
+                                        "total_episodes", "total_frames", "versions", "builder", ...
+                                        builder params; after ``lerobot-lang repair`` also "repairs"}
     meta/lerobot_lang/episode_files/   files stored once per episode, not per frame (e.g. LP's image)
     meta/lerobot_lang/asor.json        what ``augment asor-clutter`` drew (labels, sprites, placements)
 
@@ -14,12 +15,26 @@ Why a sidecar: ``meta/info.json`` is parsed into lerobot's ``DatasetInfo``, whic
 and ``meta/episodes`` parquet files are rewritten (unknown columns lost) by ``aggregate_datasets`` and
 ``lerobot-edit-dataset``. A file under ``meta/`` travels with the dataset (``push_to_hub`` uploads the
 whole folder); lerobot's edit tools do not copy or renumber it.
+
+Episode uids: so that an entry can be found again after lerobot's tools renumbered, split or merged
+the episodes, every frame of a dataset built since :data:`FORMAT_VERSION` 2 carries its episode's
+uid in the int64 data column :data:`EPISODE_UID_FEATURE` (a plain data feature, so every lerobot
+tool keeps it with its frames; lerobot's policy feature mapping ignores it: it is neither
+``observation.*`` nor ``action``), and each entry records the same ``uid``. The uid is a content
+hash of the episode (its entry without the index, and its frames), below 2**53 so that JSON and
+``stats.json`` hold it exactly: unique across datasets, and equal only for identical episodes.
+:func:`entries_for_uids` maps the episodes of an edited dataset back to their entries (and
+:func:`entry_files` to their episode files); :func:`replace_sidecar` installs a rebuilt sidecar
+with renames only (``lerobot-lang repair``, :mod:`lerobot_lang.repair`).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
+import os
 import shutil
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any, TypedDict
 
@@ -30,6 +45,21 @@ EPISODES_FILE = SIDECAR_DIR / "episodes.jsonl"
 BUILD_FILE = SIDECAR_DIR / "build.json"
 EPISODE_FILES_DIR = SIDECAR_DIR / "episode_files"
 ASOR_FILE = SIDECAR_DIR / "asor.json"
+
+FORMAT_VERSION = 2
+"""The dataset layout a build records as ``format_version`` in ``build.json`` (none recorded = 1).
+
+1: ``observation.objects`` float32[6, 5], no episode uids. 2: ``observation.objects`` float32[30]
+(1-D, a name per field) and the :data:`EPISODE_UID_FEATURE` column with a ``uid`` per entry.
+"""
+
+EPISODE_UID_FEATURE = "episode_uid"
+"""The int64 data column with each frame's episode uid (neither ``observation.*`` nor ``action``)."""
+
+EPISODE_UID_SPEC = {"dtype": "int64", "shape": (1,), "names": None}
+"""Its lerobot feature spec."""
+
+UID_BITS = 53  # exact in JSON numbers and float64 stats
 
 
 class SidecarError(InputError):
@@ -48,6 +78,8 @@ class EpisodeEntry(TypedDict):
     subtasks: list[dict[str, Any]]  # {"start", "end", "text"}
     interjections: list[dict[str, Any]]  # {"frame", "text"}
     info: dict[str, Any]
+    uid: int  # the episode's EPISODE_UID_FEATURE value (format version 2)
+    files: list[str]  # its episode files, names relative to episode_files/ (format version 2)
 
 
 ENTRY_KEYS = tuple(EpisodeEntry.__annotations__)
@@ -86,6 +118,10 @@ def episode_file(root: Path, name: str) -> Path:
 
 def has_episode_entries(root: Path) -> bool:
     return episodes_path(root).is_file()
+
+
+def has_sidecar(root: Path) -> bool:
+    return sidecar_dir(root).is_dir()
 
 
 # ---------------------------------------------------------------- episodes.jsonl
@@ -173,6 +209,12 @@ def write_build(root: Path, build: dict) -> Path:
     return path
 
 
+def format_version(root: Path) -> int:
+    """The ``format_version`` the build recorded (:data:`FORMAT_VERSION`); 1 for a build.json without one."""
+    version = read_build(root).get("format_version", 1)
+    return version if isinstance(version, int) else 1
+
+
 def repo_id(root: Path) -> str:
     """The repo id the build recorded (``build.json``'s ``repo_id``), else ``local/<name of root>``."""
     recorded = read_build(root).get("repo_id")
@@ -187,7 +229,71 @@ def builder(root: Path) -> str | None:
     return str(name) if name else None
 
 
+# ---------------------------------------------------------------- episode uids
+
+
+def episode_uid(entry: dict, arrays: dict) -> int:
+    """The uid of one episode: a 53-bit blake2b hash of its entry and its frame arrays.
+
+    ``entry`` is the episode's entry (its ``episode_index`` and ``uid`` are left out, so the uid
+    survives renumbering); ``arrays`` maps each frame key to the episode's array (numpy-like:
+    ``dtype``, ``shape``, ``tobytes()``), hashed in key order with their dtypes and shapes.
+    """
+    digest = hashlib.blake2b(digest_size=8)
+    content = {key: value for key, value in entry.items() if key not in ("episode_index", "uid")}
+    digest.update(json.dumps(content, sort_keys=True, ensure_ascii=False).encode("utf-8"))
+    for key in sorted(arrays):
+        array = arrays[key]
+        digest.update(f"\0{key}\0{array.dtype.str}\0{tuple(array.shape)}\0".encode())
+        digest.update(array.tobytes())
+    return int.from_bytes(digest.digest(), "big") & ((1 << UID_BITS) - 1)
+
+
+def entries_for_uids(uids: Iterable[int], entries: Iterable[dict]) -> tuple[list[dict | None], list[int]]:
+    """For each of ``uids`` (episode order), the first of ``entries`` with that ``uid``, else None;
+    also the positions without one. Entries without a ``uid`` (format version 1) never match."""
+    by_uid: dict[int, dict] = {}
+    for entry in entries:
+        uid = entry.get("uid")
+        if isinstance(uid, int):
+            by_uid.setdefault(uid, entry)
+    found = [by_uid.get(int(uid)) for uid in uids]
+    return found, [k for k, entry in enumerate(found) if entry is None]
+
+
+def entry_files(entry: dict) -> list[str]:
+    """The episode files of an entry, names relative to ``episode_files/`` (see :func:`episode_file`)."""
+    return [str(name) for name in entry.get("files") or []]
+
+
+def copy_episode_files(source_root: Path, target_root: Path, names: Iterable[str]) -> None:
+    """Copy the episode files ``names`` of ``source_root`` into ``target_root``'s sidecar."""
+    for name in names:
+        source, target = episode_file(source_root, name), episode_file(target_root, name)
+        if not source.is_file():
+            raise SidecarError(f"{source} not found (an episode file of {source_root})")
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(source, target)
+
+
+def replace_sidecar(staged_root: Path, root: Path, aside: Path) -> None:
+    """Install the sidecar written under ``staged_root`` as ``root``'s, by renames only.
+
+    An old sidecar of ``root`` is first renamed to ``aside`` (the caller deletes it), so ``root`` has
+    the old sidecar, then for an instant none, then the new one: never a half-written file.
+    ``staged_root`` and ``aside`` must be on ``root``'s filesystem (e.g. a workspace next to it).
+    """
+    if sidecar_dir(root).exists():
+        os.rename(sidecar_dir(root), aside)
+    sidecar_dir(root).parent.mkdir(parents=True, exist_ok=True)
+    os.rename(sidecar_dir(staged_root), sidecar_dir(root))
+
+
 # ---------------------------------------------------------------- asor.json
+
+
+def has_asor(root: Path) -> bool:
+    return asor_path(root).is_file()
 
 
 def read_asor(root: Path) -> dict:

@@ -63,7 +63,7 @@ def fake_episode(
     frames = {
         "observation.state": rng.standard_normal((length, 7)).astype(np.float32),
         "action": rng.standard_normal((length, 7)).astype(np.float32),
-        "observation.objects": rng.random((length, 6, 5)).astype(np.float32),
+        "observation.objects": rng.random((length, 30)).astype(np.float32),  # 6 detection rows of 5, flat
         "observation.images.top": rng.integers(0, 256, (length, *camera_size, 3), dtype=np.uint8),
     }
     color = ["red", "green", "blue"][seed % 3]

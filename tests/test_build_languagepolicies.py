@@ -87,7 +87,8 @@ def test_sidecar_spec_pairing_objects_and_subtask_rows(built, raw):
     dataset = LeRobotDataset("local/ds", root=built, video_backend="pyav")
     rows = dataset[0]["language_persistent"]
     assert {"style": "subtask", "content": "lift the grail "}.items() <= next(r for r in rows if r["style"] == "subtask").items()
-    objects = dataset[0]["observation.objects"].numpy()
+    assert dataset.meta.features["observation.objects"]["shape"] == (30,)
+    objects = dataset[0]["observation.objects"].numpy().reshape(6, 5)
     assert objects[:, 0].tolist() == [19, 23, 0, 0, 0, 0] and not objects[:, 1:].any()
 
 

@@ -163,12 +163,53 @@ def test_persistent_rows_must_be_the_same_on_every_frame(copy, capsys):
                              for f in errors_of(report, "language"))
 
 
+def drop_feature(root: Path, key: str) -> None:
+    """Remove feature ``key`` from the data, info.json and stats.json (as if it had never been written)."""
+    table = pq.read_table(root / DATA_FILE)
+    pq.write_table(table.drop_columns([key]), root / DATA_FILE)
+    for name in ("info.json", "stats.json"):
+        path = root / "meta" / name
+        content = json.loads(path.read_text())
+        (content["features"] if name == "info.json" else content).pop(key)
+        path.write_text(json.dumps(content, indent=4))
+
+
 def test_without_sidecar_the_task_spec_check_is_skipped(copy, capsys):
+    """Any LeRobot dataset: no sidecar and no episode_uid column of ours."""
     (copy / SIDECAR).unlink()
+    drop_feature(copy, "episode_uid")
     code, report = check_json(copy, capsys)
     assert code == 0
     assert any(f["check"] == "task_spec" and f["severity"] == "note" and "skipped" in f["message"]
                for f in report["findings"])
+
+
+def test_a_copy_that_lost_its_sidecar_fails_naming_repair(copy, capsys):
+    """What lerobot-edit-dataset leaves: our episode_uid column, no sidecar."""
+    shutil.rmtree(copy / "meta/lerobot_lang")
+    code, report = check_json(copy, capsys)
+    (error,) = errors_of(report, "task_spec")
+    assert code == 1 and "lerobot-lang repair --root" in error["message"] and "episode_uid" in error["message"]
+
+
+def test_a_stale_sidecar_fails_naming_repair(copy, capsys):
+    """Entries that belong to other episodes (e.g. after lerobot-edit-dataset renumbered them)."""
+    entries = [json.loads(line) for line in (copy / SIDECAR).read_text().splitlines()]
+    entries[0]["uid"], entries[1]["uid"] = entries[1]["uid"], entries[0]["uid"]
+    (copy / SIDECAR).write_text("".join(json.dumps(e) + "\n" for e in entries))
+    code, report = check_json(copy, capsys)
+    errors = errors_of(report, "task_spec")
+    assert code == 1 and [e["episode"] for e in errors] == [0, 1]
+    assert all(e["field"] == "uid" and "lerobot-lang repair" in e["message"] for e in errors)
+
+
+def test_a_feature_without_statistics_fails(copy, capsys):
+    stats = json.loads((copy / "meta/stats.json").read_text())
+    del stats["observation.images.top"]
+    (copy / "meta/stats.json").write_text(json.dumps(stats))
+    code, report = check_json(copy, capsys)
+    assert code == 1 and [(e["file"], e["field"]) for e in errors_of(report, "metadata")] == [
+        ("meta/stats.json", "observation.images.top")]
 
 
 @pytest.mark.parametrize("make", [lambda p: None, lambda p: p.mkdir()])

@@ -40,6 +40,7 @@ def test_lerobot_make_env_meets_eval_contract():
     assert vec.call("render")[0].shape == (128, 128, 3)
     batch = preprocess_observation(obs)
     assert set(batch) == {"observation.images.top", "observation.state", "observation.objects"}
+    assert batch["observation.objects"].shape == (2, 30) and cfg.features["objects"].shape == (30,)
     assert all(k in cfg.features_map for k in cfg.features)
     vec.close()
 
@@ -49,9 +50,10 @@ def test_sentence_names_the_target_and_objects_rows_are_lp_style():
     obs, info = env.reset(seed=3)
     parsed = parse_command(env.task_description, env.scene)
     assert parsed.target_index == env.task_spec.target_index == info["target_index"]
-    rows = obs["objects"]
+    assert obs["objects"].shape == (30,) == env.observation_space["objects"].shape  # 6 rows of 5, flat
+    rows = obs["objects"].reshape(6, 5)
     n = len(env.scene)
-    assert rows.shape == (6, 5) and set(rows[:n, 0].astype(int)) == {o.class_id for o in env.scene}
+    assert set(rows[:n, 0].astype(int)) == {o.class_id for o in env.scene}
     assert (rows[:n, 3] > rows[:n, 1]).all() and (rows[:n, 4] > rows[:n, 2]).all()  # ymax > ymin, xmax > xmin
     assert (rows[n:] == 0).all()
     env.close()

@@ -126,7 +126,7 @@ def test_01_build_sim_dataset_and_load_it(examples):
     out = examples.result("01").stdout
     assert "wrote 2 'pick' episodes" in out and "local/pick: 2 episodes" in out
     assert "observation.images.top       float32 (3, 32, 32)" in out
-    assert "observation.objects          float32 (6, 5)" in out
+    assert "observation.objects          float32 (30,)" in out
     task = next(line for line in out.splitlines() if line.startswith("task: ")).removeprefix("task: ")
     ds = load("local/pick", examples.sim)
     assert ds.num_episodes == 2 and ds[0]["task"] == task and ds[0]["observation.state"].shape == (7,)

@@ -24,7 +24,7 @@ BIN = Path(sys.executable).parent
 CAMERA = "observation.images.top"
 FEATURES = {
     OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(30,)),  # 6 detection rows of 5, flat
     CAMERA: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
 }
 ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
@@ -45,7 +45,7 @@ def make_policy(dataset_meta=None, **overrides) -> FCVNPolicy:
 
 def observation(image: torch.Tensor, task="pick the red cup", batch=1) -> dict:
     return {CAMERA: image.expand(batch, 3, 32, 32).clone(), OBS_STATE: torch.linspace(-0.5, 0.5, 7).expand(batch, 7).clone(),
-            OBS_OBJECTS: SCENE.expand(batch, 6, 5).clone(), "task": [task] * batch}
+            OBS_OBJECTS: SCENE.reshape(-1).expand(batch, 30).clone(), "task": [task] * batch}
 
 
 def frames(n: int) -> list[torch.Tensor]:
@@ -161,7 +161,7 @@ def test_attention_is_computed_once_per_episode():
     policy.select_action(observation(image, "pick the red cup"))
     first = policy.last_attention.clone()
     moved = observation(image, "pick the blue cup")
-    moved[OBS_OBJECTS] = SCENE[[1, 0, 2, 3, 4, 5]][None]
+    moved[OBS_OBJECTS] = SCENE[[1, 0, 2, 3, 4, 5]].reshape(1, -1)
     policy.select_action(moved)  # later sentences and detections do not re-run the attention (§3.4)
     assert torch.equal(policy.last_attention, first)
     assert first.shape == (1, 6) and torch.allclose(first.sum(), torch.tensor(1.0))

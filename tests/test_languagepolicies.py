@@ -24,7 +24,7 @@ REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 FEATURES = {
     OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(30,)),  # 6 detection rows of 5, flat
 }
 ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
 # A red cup (21) on the left, a blue cup (23) on the right, a yellow bowl (2), three empty rows.
@@ -41,7 +41,7 @@ def make_policy(dataset_meta=None, **overrides) -> LanguagePoliciesPolicy:
 
 def observation(task="pick the red cup", state=None, objects=SCENE, batch=1) -> dict:
     state = torch.linspace(-0.5, 0.5, 7) if state is None else state
-    return {OBS_STATE: state.expand(batch, 7).clone(), OBS_OBJECTS: objects.expand(batch, 6, 5).clone(),
+    return {OBS_STATE: state.expand(batch, 7).clone(), OBS_OBJECTS: objects.reshape(-1).expand(batch, 30).clone(),
             "task": [task] * batch}
 
 
@@ -87,9 +87,9 @@ def test_policy_type_is_registered_and_processors_keep_lerobot_steps(tiny_datase
             "unnormalizer_processor"} <= names
     # LP min-max on the state only (one range shared with the action); detections stay raw.
     state = torch.as_tensor(meta.stats[OBS_STATE]["max"], dtype=torch.float32)
-    out = pre({OBS_STATE: state, OBS_OBJECTS: SCENE, "task": "pick the red cup"})
+    out = pre({OBS_STATE: state, OBS_OBJECTS: SCENE.reshape(-1), "task": "pick the red cup"})
     shared = lp_minmax_stats(meta.stats, config.min_norm_range)
-    assert torch.equal(out[OBS_OBJECTS], SCENE) and out["task"] == ["pick the red cup"]
+    assert torch.equal(out[OBS_OBJECTS], SCENE.reshape(-1)) and out["task"] == ["pick the red cup"]
     assert torch.allclose(out[OBS_STATE][0], 2 * (state - torch.as_tensor(shared[OBS_STATE]["min"]))
                           / torch.as_tensor(shared[OBS_STATE]["max"] - shared[OBS_STATE]["min"]) - 1)
     assert np.array_equal(shared[OBS_STATE]["min"], shared[ACTION]["min"])
@@ -266,7 +266,7 @@ def test_subtask_training_draws_each_subtask_from_its_own_start(tmp_path):
     # through lerobot's preprocessor, as lerobot-train hands it over (it drops frame_index, keeps index)
     pre, _ = make_pre_post_processors(policy.config, dataset_stats=dataset_meta(root).stats)
     index = torch.tensor([pick["start"], pour["start"] + 3]) + first["length"]
-    batch = pre({OBS_STATE: torch.zeros(2, 7), OBS_OBJECTS: torch.zeros(2, 6, 5), ACTION: torch.zeros(2, 7),
+    batch = pre({OBS_STATE: torch.zeros(2, 7), OBS_OBJECTS: torch.zeros(2, 30), ACTION: torch.zeros(2, 7),
                  "task": ["x", "x"], "episode_index": torch.tensor([1, 1]), "index": index,
                  "frame_index": torch.tensor([0, 0])})
     draw = policy.episodes.draw(batch["episode_index"], 0.0, index=batch["index"])

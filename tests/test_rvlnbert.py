@@ -23,7 +23,7 @@ BIN = Path(sys.executable).parent
 CAMERA = "observation.images.top"
 FEATURES = {
     OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+    OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(30,)),  # 6 detection rows of 5, flat
     CAMERA: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)),
 }
 ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
@@ -54,7 +54,7 @@ def observation(task="pick the red cup", state=None, batch=1, image_seed=0) -> d
     state = torch.linspace(-0.5, 0.5, 7) if state is None else state
     image = torch.rand(1, 3, 32, 32, generator=torch.Generator().manual_seed(image_seed))
     return {CAMERA: image.expand(batch, -1, -1, -1).clone(), OBS_STATE: state.expand(batch, 7).clone(),
-            OBS_OBJECTS: SCENE.expand(batch, 6, 5).clone(), "task": [task] * batch}
+            OBS_OBJECTS: SCENE.reshape(-1).expand(batch, 30).clone(), "task": [task] * batch}
 
 
 @pytest.fixture(scope="module")
@@ -98,7 +98,8 @@ def test_state_token_starts_at_cls_changes_every_step_and_reset_clears_it():
     first = policy.select_action(obs)
     with torch.no_grad():
         cls = policy.model.encode(obs["task"]).cls
-        expected = policy.model.step(cls, policy._language, obs[OBS_STATE], obs[OBS_OBJECTS], obs[CAMERA])
+        rows = obs[OBS_OBJECTS].reshape(1, -1, 5)  # the model takes (B, N, 5) rows; the feature is (B, 30)
+        expected = policy.model.step(cls, policy._language, obs[OBS_STATE], rows, obs[CAMERA])
     assert torch.allclose(first, expected.action, atol=1e-6)  # s_0 is the instruction's [CLS] output
     states, actions = [policy._state.clone()], [first]
     for _ in range(3):  # the same observation: only the carried state differs
@@ -127,7 +128,7 @@ def test_padded_window_frames_keep_the_state_at_cls(monkeypatch):
     policy = make_policy(dropout=0.0).train()
     monkeypatch.setattr(policy, "_target_slots", lambda batch: torch.tensor([[1.0, 0, 0, 0, 0, 0]]))
     torch.manual_seed(5)
-    window = {OBS_STATE: torch.rand(1, 4, 7), OBS_OBJECTS: SCENE.expand(1, 4, 6, 5).clone(),
+    window = {OBS_STATE: torch.rand(1, 4, 7), OBS_OBJECTS: SCENE.reshape(-1).expand(1, 4, 30).clone(),
               CAMERA: torch.rand(1, 4, 3, 32, 32), ACTION: torch.rand(1, 4, 7), "task": ["pick the red cup"],
               f"{OBS_STATE}_is_pad": torch.tensor([[True, True, False, False]])}
     short = {k: v[:, 2:] if isinstance(v, torch.Tensor) else v for k, v in window.items()}

@@ -41,7 +41,7 @@ TYPES = {"vaegan_mdn": (VaeGanMdnConfig, VaeGanMdnPolicy), "tfa": (TFAConfig, TF
          "asor_ia": (AsorIAConfig, AsorIAPolicy), "asor_ea": (AsorEAConfig, AsorEAPolicy)}
 FEATURES = {
     OBS_STATE: PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-    OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+    OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(30,)),  # 6 detection rows of 5, flat
     **{CAM + s: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32)) for s in ("", *STREAMS)},
 }
 ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
@@ -72,14 +72,14 @@ def make_policy(policy_type: str, **overrides):
 def observation(task="pick the red cup", batch=1, seed=0) -> dict:
     g = torch.Generator().manual_seed(seed)
     return {CAM: torch.rand(batch, 3, 32, 32, generator=g), OBS_STATE: torch.rand(batch, 7, generator=g) * 2 - 1,
-            OBJECTS: SCENE.expand(batch, 6, 5).clone(), "task": [task] * batch}
+            OBJECTS: SCENE.reshape(-1).expand(batch, 30).clone(), "task": [task] * batch}
 
 
 def training_batch(batch=2, steps=2, seed=0) -> dict:
     g = torch.Generator().manual_seed(seed)
     out = {CAM + s: torch.rand(batch, steps, 3, 32, 32, generator=g) for s in ("", *STREAMS)}
     out.update({OBS_STATE: torch.rand(batch, steps, 7, generator=g), ACTION: torch.rand(batch, steps, 7, generator=g),
-                OBJECTS: SCENE.expand(batch, steps, 6, 5).clone(), f"{ACTION}_is_pad": torch.zeros(batch, steps, dtype=torch.bool),
+                OBJECTS: SCENE.reshape(-1).expand(batch, steps, 30).clone(), f"{ACTION}_is_pad": torch.zeros(batch, steps, dtype=torch.bool),
                 "task": ["pick the red cup", "pick up the blue cup"][:batch]})
     return out
 
@@ -275,7 +275,7 @@ def test_inference_keeps_the_target_while_it_is_hidden_and_resets_the_memory():
     policy.eval()
     obs = observation("pick the red cup")
     first = policy.select_action(obs)
-    hidden = {**obs, OBJECTS: torch.zeros(1, 6, 5)}
+    hidden = {**obs, OBJECTS: torch.zeros(1, 30)}
     second = policy.select_action(hidden)  # no detections at all: the episode's target is kept
     third = policy.select_action(obs)  # memory reset at step 2: same as the first step
     assert torch.equal(first, third) and not torch.equal(first, second)
@@ -316,13 +316,13 @@ def test_names_plugin_and_eval_time_processors(policy_type):
     stats = {OBS_STATE: {"min": np.full(7, -2.0), "max": np.full(7, 2.0)},
              ACTION: {"min": np.full(7, -2.0), "max": np.full(7, 2.0)}}
     pre, post = make_pre_post_processors(config, dataset_stats=stats)
-    eval_obs = {CAM: torch.rand(3, 32, 32), OBS_STATE: torch.ones(7), OBJECTS: SCENE, "task": "pick the red cup"}
+    eval_obs = {CAM: torch.rand(3, 32, 32), OBS_STATE: torch.ones(7), OBJECTS: SCENE.reshape(-1), "task": "pick the red cup"}
     out = pre(eval_obs)  # the env's keys only: no training streams needed
-    assert torch.allclose(out[OBS_STATE], torch.full((1, 7), 0.5)) and torch.equal(out[OBJECTS], SCENE)
+    assert torch.allclose(out[OBS_STATE], torch.full((1, 7), 0.5)) and torch.equal(out[OBJECTS], SCENE.reshape(-1))
     assert torch.equal(out[CAM], eval_obs[CAM][None]) and out["task"] == ["pick the red cup"]
     policy = make_policy(policy_type)
     policy.eval()
-    assert policy.select_action(out).shape == (1, 7)  # lerobot leaves a single (6, 5) detection table unbatched
+    assert policy.select_action(out).shape == (1, 7)  # lerobot leaves a single (30,) detection vector unbatched
     assert torch.allclose(post(torch.zeros(1, 7)), torch.zeros(1, 7))
 
 
@@ -345,7 +345,7 @@ def asor_dataset(tmp_path_factory) -> Path:
     image = {"dtype": "image", "shape": (32, 32, 3), "names": ["height", "width", "channels"]}
     features = {
         OBS_STATE: {"dtype": "float32", "shape": (7,), "names": [f"j{i}" for i in range(7)]},
-        OBJECTS: {"dtype": "float32", "shape": (6, 5), "names": ["detection", "field"]},
+        OBJECTS: {"dtype": "float32", "shape": (30,), "names": None},
         ACTION: {"dtype": "float32", "shape": (7,), "names": [f"j{i}" for i in range(7)]},
         **{CAM + s: image for s in ("", *STREAMS)},
         "observation.asor_target": {"dtype": "int64", "shape": (2,), "names": ["object", "colour"]},
@@ -356,7 +356,7 @@ def asor_dataset(tmp_path_factory) -> Path:
         for t in range(8):
             frame = {key: rng.integers(0, 256, (32, 32, 3), dtype=np.uint8) for key in (CAM + s for s in ("", *STREAMS))}
             frame.update({OBS_STATE: np.full(7, 0.1 * t, np.float32), ACTION: np.full(7, 0.1 * (t + 1), np.float32),
-                          OBJECTS: SCENE.numpy(), "observation.asor_target": np.array([4, 1 + 2 * episode]), "task": task})
+                          OBJECTS: SCENE.numpy().reshape(-1), "observation.asor_target": np.array([4, 1 + 2 * episode]), "task": task})
             dataset.add_frame(frame)
         dataset.save_episode()
     dataset.finalize()

@@ -14,7 +14,7 @@ from lerobot.datasets.language_render import active_at
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.writer import OBJECT_FIELDS, STATE_NAMES, write_dataset, write_sharded
-from lerobot_lang.sidecar import read_build, read_episode_entries
+from lerobot_lang.sidecar import EPISODE_UID_FEATURE, FORMAT_VERSION, read_build, read_episode_entries
 
 FPS = 20
 REPO_ID = "local/x"
@@ -50,7 +50,8 @@ def test_round_trip_features_and_frames(records, dataset_root):
     features = ds.meta.features
     assert features["observation.state"] == {"dtype": "float32", "shape": (7,), "names": STATE_NAMES}
     assert features["action"] == {"dtype": "float32", "shape": (7,), "names": STATE_NAMES}
-    assert features["observation.objects"] == {"dtype": "float32", "shape": (6, 5), "names": OBJECT_FIELDS}
+    assert features["observation.objects"] == {"dtype": "float32", "shape": (30,), "names": OBJECT_FIELDS}
+    assert OBJECT_FIELDS[:6] == ["row0.class_id", "row0.ymin", "row0.xmin", "row0.ymax", "row0.xmax", "row1.class_id"]
     assert features["observation.images.top"]["dtype"] == "video"
     assert features["observation.images.top"]["shape"] == (16, 16, 3)
     assert ds.meta.robot_type == "ur5_lang_tabletop" and ds.meta.has_language_columns
@@ -91,6 +92,12 @@ def test_task_spec_sidecar(records, dataset_root):
         assert entry["length"] == record.length and entry["info"] == record.info
     build_info = read_build(dataset_root)
     assert build_info["command"] == "pytest build" and build_info["total_episodes"] == 3
+    assert build_info["format_version"] == FORMAT_VERSION == 2
+    # every frame carries its episode's uid, which its entry records (lerobot's tools keep the column)
+    ds = LeRobotDataset(REPO_ID, root=dataset_root, video_backend="pyav")
+    frames = ds.hf_dataset.with_format(None).select_columns(["episode_index", EPISODE_UID_FEATURE])
+    uids = {(row["episode_index"], int(np.ravel(row[EPISODE_UID_FEATURE])[0])) for row in frames}
+    assert sorted(uids) == [(e["episode_index"], e["uid"]) for e in entries] and len({u for _, u in uids}) == 3
     assert build_info["versions"]["lerobot"].startswith("0.6")
 
 

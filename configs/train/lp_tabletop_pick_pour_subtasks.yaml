@@ -3,11 +3,11 @@
 # sentence. Evaluate with LP's two commands: lerobot-lang bench lp --subtask-commands ...
 #   lerobot-lang build sim --task pick_pour --episodes 600 --seed 0 --out data/tabletop_pick_pour --workers 2
 # LP reads no camera, so it trains on a copy without the video (lerobot would otherwise decode a
-# frame per sample for nothing), with our sidecar copied beside it:
+# frame per sample for nothing), with our sidecar rebuilt for it (lerobot's tools do not copy it):
 #   lerobot-edit-dataset --repo_id local/tabletop_pick_pour --root data/tabletop_pick_pour \
 #     --new_repo_id local/tabletop_pick_pour_novideo --new_root data/tabletop_pick_pour_novideo \
 #     --operation.type remove_feature --operation.feature_names "['observation.images.top']"
-#   cp -r data/tabletop_pick_pour/meta/lerobot_lang data/tabletop_pick_pour_novideo/meta/
+#   lerobot-lang repair --root data/tabletop_pick_pour_novideo --from data/tabletop_pick_pour
 #   lerobot-train --config_path configs/train/lp_tabletop_pick_pour_subtasks.yaml
 dataset:
   repo_id: local/tabletop_pick_pour_novideo

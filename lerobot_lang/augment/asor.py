@@ -19,7 +19,10 @@ label names, sprite source, seed and every episode's placements are in the sidec
 
 The copy is made by lerobot's ``dataset_tools.add_features`` (the source's frames, videos, language
 columns and stats are kept as they are; the streams are lossless PNG ``image`` features); the stats
-of the new features come from lerobot's ``compute_stats`` functions. The output is built in a
+of the new features come from lerobot's ``compute_stats`` functions, per episode into
+``meta/episodes`` (``stats/<key>/<stat>`` columns, as lerobot writes them: lerobot-edit-dataset's
+delete_episodes, split and merge re-aggregate ``stats.json`` from those rows) and aggregated into
+``meta/stats.json``. The output is built in a
 hidden folder next to OUT and renamed to OUT when complete (the shared writer's atomic output).
 """
 
@@ -141,6 +144,7 @@ def augment_asor(
         draws, stats = _write_streams(dataset, camera, frame_hw, library, empty, sim_entries, seed, workspace)
         _copy_with_features(dataset, camera, frame_hw, workspace, repo_id or f"local/{out.name}")
         copy = workspace / "dataset"
+        _add_episode_stats(copy, stats)
         _merge_stats(copy, stats)
         _write_sidecar(root, copy, camera, library, empty, seed, draws, command)
         publish(copy, out, workspace, overwrite)
@@ -385,6 +389,23 @@ def _keep_info_keys(source: Path, copy: Path, keys: Sequence[str]) -> None:
     kept = {key: source_info[key] for key in keys if key in source_info and key not in info}
     if kept:
         info_path.write_text(json.dumps({**info, **kept}, indent=4) + "\n", encoding="utf-8")
+
+
+def _add_episode_stats(copy: Path, episode_stats: list[dict]) -> None:
+    """The new features' per-episode stats as ``stats/<key>/<stat>`` columns of ``meta/episodes``
+    (``add_features`` copies the source's rows, which lack them)."""
+    import pyarrow as pa
+
+    for path in sorted((copy / "meta" / "episodes").glob("*/*.parquet")):
+        table = pq.read_table(path)
+        columns: dict[str, list] = {}
+        for episode in table.column("episode_index").to_pylist():
+            for key, stats in episode_stats[episode].items():
+                for name, value in stats.items():
+                    columns.setdefault(f"stats/{key}/{name}", []).append(np.asarray(value).tolist())
+        for name, values in columns.items():
+            table = table.append_column(name, pa.array(values))
+        pq.write_table(table, path, compression="snappy")
 
 
 def _merge_stats(copy: Path, episode_stats: list[dict]) -> None:

@@ -1,13 +1,16 @@
 """``metadata``: ``meta/info.json`` loads as lerobot's ``DatasetInfo``; ``meta/stats.json``,
 ``meta/tasks.parquet`` and ``meta/episodes/`` are there; the info totals match the data.
 
-Every other family needs what this one reads, so it always runs first.
+Every other family needs what this one reads, so it always runs first. It also names a dataset
+built by an older lerobot-lang (:func:`check_format`: the 2-D ``observation.objects`` of format
+version 1), once, instead of letting that surface later as shape errors.
 """
 
 from __future__ import annotations
 
 from pathlib import Path
 
+from lerobot_lang import sidecar
 from lerobot_lang.check import lerobot_compat
 from lerobot_lang.check.data import rel
 from lerobot_lang.check.report import ERROR, Collector
@@ -50,6 +53,30 @@ def load(root: Path, out: Collector):
         return None
     episodes["_file"] = [rel(root, p) for p, t in zip(paths, tables, strict=True) for _ in range(t.num_rows)]
     return info, episodes, stats or {}
+
+
+def check_format(info, out: Collector) -> None:
+    """One error for a dataset of an older lerobot-lang layout (see :data:`lerobot_lang.sidecar.FORMAT_VERSION`)."""
+    from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
+
+    objects = info.features.get(OBS_OBJECTS)
+    if objects is not None and len(objects["shape"]) >= 2:
+        stored = f"{objects['dtype']}{[int(n) for n in objects['shape']]}"
+        out.add("metadata", ERROR, "meta/info.json", f"features.{OBS_OBJECTS}",
+                f"built by an older lerobot-lang ({OBS_OBJECTS} is {stored}): rebuild it with lerobot-lang build "
+                f"(format version {sidecar.FORMAT_VERSION} stores the detections as a 1-D "
+                f"float32{list(OBJECTS_SHAPE)}, which lerobot-edit-dataset can edit)")
+
+
+def check_stats_cover(info, stats: dict, out: Collector) -> None:
+    """Every numeric, image and video feature has statistics in ``meta/stats.json``: lerobot-train reads
+    them for every camera (ImageNet or dataset stats) and normaliser, and fails on a missing key."""
+    if not stats:
+        return  # missing or unreadable: reported by load()
+    for key, spec in info.features.items():
+        if spec["dtype"] not in ("language", "string") and key not in stats:
+            out.add("metadata", ERROR, "meta/stats.json", key, "no statistics for this feature (lerobot-train "
+                    "fails on it; lerobot's edit tools rebuild stats.json from meta/episodes' stats/ columns)")
 
 
 def check_totals(info, out: Collector) -> None:

@@ -8,7 +8,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.utils.constants import ACTION, OBS_IMAGES, OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
 from lerobot_lang.tasks import GYM_ID, MAX_EPISODE_STEPS, TASKS, Protocol
 
 
@@ -69,7 +69,7 @@ class LangTabletopEnvConfig(EnvConfig):
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,)),
             "agent_pos": PolicyFeature(type=FeatureType.STATE, shape=(7,)),
-            "objects": PolicyFeature(type=FeatureType.STATE, shape=(6, 5)),
+            "objects": PolicyFeature(type=FeatureType.STATE, shape=OBJECTS_SHAPE),
             "pixels/top": PolicyFeature(type=FeatureType.VISUAL, shape=shape),
         }
         self.features_map = {ACTION: ACTION, "agent_pos": OBS_STATE, "objects": OBS_OBJECTS,

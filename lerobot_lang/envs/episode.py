@@ -29,8 +29,8 @@ class EpisodeRecord:
     """Frames and language of one episode.
 
     ``frames`` maps lerobot feature keys to arrays with a leading time axis T:
-    ``observation.state`` (T,7) float32, ``action`` (T,7) float32, ``observation.objects`` (T,6,5)
-    float32 and ``observation.images.<cam>`` (T,H,W,3) uint8.
+    ``observation.state`` (T,7) float32, ``action`` (T,7) float32, ``observation.objects`` (T,30)
+    float32 (6 detection rows of 5, flattened) and ``observation.images.<cam>`` (T,H,W,3) uint8.
     """
 
     frames: dict[str, np.ndarray]

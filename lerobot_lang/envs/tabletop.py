@@ -1,9 +1,10 @@
 """``lang_tabletop``: the gymnasium env (LanguagePolicies' scene in MuJoCo, with a sentence per episode).
 
 Observations: ``pixels`` (dict of camera images, uint8 HxWx3), ``agent_pos`` (7: six joints in rad and
-the gripper closure 0..1) and ``objects`` (LP's 6x5 detection rows). Action: 7-d absolute joint
-targets (the commanded next state) at 20 Hz. NaN/inf actions raise ``ValueError``; finite actions
-outside the joint limits are clipped to them.
+the gripper closure 0..1) and ``objects`` (LP's 6 detection rows of 5, flattened to a 1-D
+float32[30]: the layout of ``observation.objects``, see :mod:`lerobot_lang.policies.common.constants`).
+Action: 7-d absolute joint targets (the commanded next state) at 20 Hz. NaN/inf actions raise
+``ValueError``; finite actions outside the joint limits are clipped to them.
 """
 
 from __future__ import annotations
@@ -21,6 +22,7 @@ from lerobot_lang.language import generate_sentence, interjection_sentence, make
 from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 
 ENV_FPS = CONTROL_HZ
+OBJECTS_SHAPE = (N_DETECTIONS * 5,)  # the detection rows, flat: policies.common.constants.OBJECTS_SHAPE
 PUSH_TRIGGER_CLOSURE = 0.1  # commanded gripper closure at which the "push" disturbance fires
 PUSH_MAX_RADIUS = 0.94  # m from the base: a pushed cup may land a little beyond LP's 0.9 m, still in reach
 PUSH_SUCCESS_DISTANCE = 0.08  # m moved to the right (+x, image right) for push success
@@ -51,7 +53,7 @@ class LangTabletopEnv(gym.Env):
         self.observation_space = spaces.Dict({
             "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
             "agent_pos": spaces.Box(JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1], dtype=np.float32),
-            "objects": spaces.Box(0.0, 23.0, (N_DETECTIONS, 5), dtype=np.float32),
+            "objects": spaces.Box(0.0, 23.0, OBJECTS_SHAPE, dtype=np.float32),  # N_DETECTIONS rows of 5, flat
         })
         self.action_space = spaces.Box(JOINT_LIMITS[:, 0].astype(np.float32), JOINT_LIMITS[:, 1].astype(np.float32), dtype=np.float32)
         self.sim: TabletopSim | None = None
@@ -346,7 +348,7 @@ class LangTabletopEnv(gym.Env):
         obs = {
             "pixels": {c: self.sim.render(c) for c in self.cameras},
             "agent_pos": self.sim.state(),
-            "objects": self.sim.detections("top"),
+            "objects": self.sim.detections("top").reshape(OBJECTS_SHAPE),
         }
         self._last_obs = obs
         return obs

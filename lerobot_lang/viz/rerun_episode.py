@@ -35,6 +35,7 @@ from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import RGBA, object_from_class_id
 from lerobot_lang.policies.common.constants import N_CLASS_IDS as NUM_CLASSES  # 0 = none, 1..20 bowls, 21..23 cups
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM
 from lerobot_lang.policies.common.constants import OBS_OBJECTS as OBJECTS_KEY
 from lerobot_lang.policies.common.constants import TOP_CAMERA as DETECTION_CAMERA  # the oracle detector's camera
 
@@ -192,10 +193,12 @@ def _set_frame(rr, t: int, timestamps: np.ndarray) -> None:
 
 def _log_detections(rr, cam: str, objects: np.ndarray, shape, timestamps: np.ndarray,
                     attention: np.ndarray | None) -> None:
+    """Each frame's detection rows as boxes; ``objects`` is (T, 30) (or a rollout's older (T, 6, 5))."""
     h, w = shape[0], shape[1]
     entity = f"{cam}/detections"
     rr.log(entity, _annotation_context(rr), static=True)
-    for t, rows in enumerate(objects):
+    objects = np.asarray(objects, dtype=np.float32)
+    for t, rows in enumerate(objects.reshape(len(objects), -1, OBJECT_ROW_DIM)):
         _set_frame(rr, t, timestamps)
         valid = rows[:, 3] > rows[:, 1]
         boxes = rows[valid][:, [2, 1, 4, 3]] * np.array([w, h, w, h])  # [ymin,xmin,ymax,xmax] -> XYXY px

@@ -40,8 +40,9 @@ def rollout_to_rrd(path: Path, out: Path, policy_path: Path | None = None) -> Pa
     if policy_path is not None:
         from lerobot_lang.viz.policy_replay import replay_observations
 
+        objects = rollout["objects"].reshape(len(sentences), -1)  # (T, 30); older rollouts saved (T, 6, 5)
         replay = replay_observations(policy_path, {"observation.state": rollout["state"],
-                                                   "observation.objects": rollout["objects"],
+                                                   "observation.objects": objects,
                                                    CAMERA: rollout["frames"]}, sentences)
     timestamps = np.arange(len(sentences)) / ENV_FPS
     out = Path(out)

@@ -9,8 +9,12 @@ change when clutter is added). Streams: O_D and O_DA (demo, motor loss), O_E (ro
 target: only its reconstruction and the L1 term), O_EA and O_EAC; eq 5.5's targets as ASOR-IA's
 plus O_E -> O_E. Training data: an ASOR-augmented dataset (``<cam>_asor_da``, ``<cam>_asor_e``,
 ``<cam>_asor_ea``, ``<cam>_asor_eac``); inference needs only the camera.
-The dataset's ``observation.asor_target`` is not read: the shape/colour labels come from the parsed
-task (``task_codes``), the same target.
+The shape/colour labels of the target (discriminator, attention classifier): on our sim the
+parsed task's catalog class (``task_code="parse"``, as before); on a dataset without detections the
+dataset's ``observation.asor_target`` (the pasted target's [object, colour] labels; its label lists
+are read from ``asor.json`` into ``target_label_sizes``), with the task code from the instruction
+(``task_code="task_index"``). On such a dataset the pasted target is a drawn cut-out, so the labels
+describe the synthetic target of O_EA / O_EAC.
 """
 
 from __future__ import annotations

@@ -9,8 +9,12 @@ loss is on the demo streams O_D and O_DA (the code's ½(MDN(z_dem) + MDN(z_dem_m
 Training data: an ASOR-augmented dataset (``lerobot-lang augment asor``) with, for the camera
 ``camera_key`` = ``observation.images.<cam>``: ``<cam>_asor_da`` (O_DA), ``<cam>_asor_ea`` (O_EA)
 and ``<cam>_asor_eac`` (O_EAC). Inference needs only the camera itself.
-The dataset's ``observation.asor_target`` is not read: the shape/colour labels come from the parsed
-task (``task_codes``), the same target.
+The shape/colour labels of the target (discriminator, attention classifier): on our sim the
+parsed task's catalog class (``task_code="parse"``, as before); on a dataset without detections the
+dataset's ``observation.asor_target`` (the pasted target's [object, colour] labels; its label lists
+are read from ``asor.json`` into ``target_label_sizes``), with the task code from the instruction
+(``task_code="task_index"``). On such a dataset the pasted target is a drawn cut-out, so the labels
+describe the synthetic target of O_EA / O_EAC.
 """
 
 from __future__ import annotations

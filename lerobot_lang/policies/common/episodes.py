@@ -41,7 +41,7 @@ from lerobot_lang.language import ObjectSpec, parse_command
 from lerobot_lang.language.sentences import generate_paraphrases, make_spec
 from lerobot_lang.sidecar import EPISODES_FILE, episodes_path, read_episode_entries_or_none
 
-from .constants import OBS_OBJECTS
+from .constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
 from .processor_minmax import lp_minmax_stats
 
 COLUMNS = (OBS_STATE, ACTION, OBS_OBJECTS, "episode_index", "frame_index", "index")
@@ -81,9 +81,12 @@ class EpisodeCache:
     """Every episode of a dataset, normalised and padded to T, indexed by ``episode_index``."""
 
     def __init__(self, episodes: dict[tuple[int, int], _Episode], low: np.ndarray, high: np.ndarray, max_length: int,
-                 first_index: dict[int, int] | None = None):
+                 first_index: dict[int, int] | None = None,
+                 action_range: tuple[np.ndarray, np.ndarray] | None = None):
         """``episodes`` is keyed by (episode_index, first frame): one key per episode, or per sub-task;
-        ``first_index`` is each episode's global ``index`` at frame 0."""
+        ``first_index`` is each episode's global ``index`` at frame 0; ``low`` / ``high`` normalise the
+        states, ``action_range`` the targets (default: the states' range, LP's shared one)."""
+        action_low, action_high = (low, high) if action_range is None else action_range
         self.max_length = max_length
         self.first_index = first_index or {}
         self.rows: dict[int, list[tuple[int, int]]] = {}  # episode_index -> [(first frame, cache row)]
@@ -91,7 +94,7 @@ class EpisodeCache:
             self.rows.setdefault(index, []).append((first, row))
         eps = list(episodes.values())
         self.start = _normalise(torch.from_numpy(np.stack([e.start for e in eps])), low, high)
-        self.targets = _normalise(torch.from_numpy(np.stack([e.targets for e in eps])), low, high)
+        self.targets = _normalise(torch.from_numpy(np.stack([e.targets for e in eps])), action_low, action_high)
         self.objects = torch.from_numpy(np.stack([e.objects for e in eps]))
         self.target_class = torch.from_numpy(np.stack([e.target_class for e in eps]))
         self.length = torch.tensor([e.length for e in eps])
@@ -117,7 +120,8 @@ class EpisodeCache:
             else:
                 episodes[index, 0] = _make_episode(episode, entries[index], max_length)
         low, high = (np.asarray(stats[OBS_STATE][k], dtype=np.float32) for k in ("min", "max"))
-        return cls(episodes, low, high, max_length, first_index)
+        action_range = tuple(np.asarray(stats[ACTION][k], dtype=np.float32) for k in ("min", "max"))
+        return cls(episodes, low, high, max_length, first_index, action_range)
 
     def draw(self, episode_index: Tensor, paraphrase_prob: float, index: Tensor | None = None) -> EpisodeDraw:
         """The whole episodes (or the sub-tasks holding the frames of global ``index``) of
@@ -174,19 +178,21 @@ FIRST_FRAME_T = 2  # a first-frame cache keeps 2 steps per episode: only frame 0
 
 
 def episode_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float, max_length: int,
-                  split_subtasks: bool = False) -> EpisodeCache | None:
+                  split_subtasks: bool = False, shared_range: bool = True) -> EpisodeCache | None:
     """The training dataset's episodes, normalised with the processor's numbers (``lp_minmax_stats`` of
-    ``dataset_stats``, else of ``dataset_meta.stats``); None without ``dataset_meta`` (inference only)."""
+    ``dataset_stats``, else of ``dataset_meta.stats``, with the config's ``shared_state_action_range``
+    as ``shared_range``); None without ``dataset_meta`` (inference only)."""
     if dataset_meta is None:
         return None
-    stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, min_norm_range)
+    stats = lp_minmax_stats(dataset_stats or dataset_meta.stats, min_norm_range, shared=shared_range)
     return EpisodeCache.from_dataset(dataset_meta.root, stats, max_length, split_subtasks=split_subtasks)
 
 
-def first_frame_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float) -> EpisodeCache | None:
+def first_frame_cache(dataset_meta, dataset_stats: dict | None, min_norm_range: float,
+                      shared_range: bool = True) -> EpisodeCache | None:
     """Each training episode's first frame (start state, detections, target row) for policies that need
     LP's per-episode targets but not whole trajectories (FCVN, rvlnbert); None without ``dataset_meta``."""
-    return episode_cache(dataset_meta, dataset_stats, min_norm_range, FIRST_FRAME_T)
+    return episode_cache(dataset_meta, dataset_stats, min_norm_range, FIRST_FRAME_T, shared_range=shared_range)
 
 
 def _normalise(x: Tensor, low: np.ndarray, high: np.ndarray) -> Tensor:
@@ -200,7 +206,11 @@ def _read_frames(root: Path) -> dict[str, np.ndarray]:
     if not files:
         raise FileNotFoundError(f"no data parquet files under {root / 'data'}")
     table = pa.concat_tables(pq.read_table(f, columns=list(COLUMNS)) for f in files)
-    return {name: _numeric(table.column(name)) for name in COLUMNS}
+    frames = {name: _numeric(table.column(name)) for name in COLUMNS}
+    if problem := objects_shape_problem(frames[OBS_OBJECTS].shape[1:]):
+        raise ValueError(problem)
+    frames[OBS_OBJECTS] = frames[OBS_OBJECTS].reshape(len(frames[OBS_OBJECTS]), -1, OBJECT_ROW_DIM)  # (rows, N, 5)
+    return frames
 
 
 def _numeric(column: pa.ChunkedArray) -> np.ndarray:

@@ -8,9 +8,12 @@ Pipeline (step names are the ones lerobot passes overrides for): ``rename_observ
   ``observation.objects`` keep their raw class ids and [0, 1] boxes, camera frames (and the
   training-only ASOR streams) keep lerobot's [0, 1] floats. The saved pipeline works on an env
   without the training-only streams, since the normaliser skips absent keys;
-* state and action share one min/max per dimension (see :func:`lp_minmax_stats`): the action is
-  the next joint command (LP feeds the model's output back as its next input), so both must live
-  in one space.
+* state and action share one min/max per dimension (see :func:`lp_minmax_stats`) when they name the
+  same joints: the action is then the next joint command (LP feeds the model's output back as its
+  next input), so both must live in one space. Otherwise (another robot: a 14-d state and a 4-d
+  action, say) each is normalised with its own range. The choice is the config's
+  ``shared_state_action_range``, decided from the dataset's feature names when the policy is built
+  (:func:`~.features.resolve_shared_range`) and saved in config.json.
 """
 
 from __future__ import annotations
@@ -32,6 +35,8 @@ from lerobot.processor import (
 )
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from .features import resolve_shared_range
+
 Pipelines = tuple[
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
@@ -47,9 +52,11 @@ def minmax_normalization_mapping() -> dict[str, NormalizationMode]:
     }
 
 
-def lp_minmax_stats(stats: dict[str, dict[str, Any]], min_range: float) -> dict[str, dict[str, Any]]:
-    """``stats`` with one min/max per dimension for state and action: the union of both ranges.
+def lp_minmax_stats(stats: dict[str, dict[str, Any]], min_range: float, shared: bool = True) -> dict[str, dict[str, Any]]:
+    """``stats`` with the min/max that state and action are normalised with.
 
+    ``shared`` (state and action name the same joints): one min/max per dimension for both, the
+    union of both ranges. Otherwise each keeps its own range (any sizes).
     A range narrower than ``min_range`` (a joint that never moves in the data) is widened
     symmetrically to ``min_range``: lerobot would otherwise divide by ~0 and turn sensor noise
     into values far outside [-1, 1]. The episode caches normalise their training episodes with
@@ -57,11 +64,18 @@ def lp_minmax_stats(stats: dict[str, dict[str, Any]], min_range: float) -> dict[
     """
     if OBS_STATE not in stats or ACTION not in stats:
         return stats
+    if not shared:
+        return {**stats, **{key: {**stats[key], **_widened(_array(stats[key]["min"]), _array(stats[key]["max"]),
+                                                            min_range)} for key in (OBS_STATE, ACTION)}}
     low = np.minimum(_array(stats[OBS_STATE]["min"]), _array(stats[ACTION]["min"]))
     high = np.maximum(_array(stats[OBS_STATE]["max"]), _array(stats[ACTION]["max"]))
+    shared_range = _widened(low, high, min_range)
+    return {**stats, OBS_STATE: {**stats[OBS_STATE], **shared_range}, ACTION: {**stats[ACTION], **shared_range}}
+
+
+def _widened(low: np.ndarray, high: np.ndarray, min_range: float) -> dict[str, np.ndarray]:
     pad = np.maximum(min_range - (high - low), 0.0) / 2.0
-    shared = {"min": low - pad, "max": high + pad}
-    return {**stats, OBS_STATE: {**stats[OBS_STATE], **shared}, ACTION: {**stats[ACTION], **shared}}
+    return {"min": low - pad, "max": high + pad}
 
 
 def _array(value) -> np.ndarray:
@@ -77,12 +91,15 @@ def make_minmax_pre_post_processors(
 ) -> Pipelines:
     """lerobot's default pipeline pair, normalising only the state and the action (LP min-max).
 
-    ``config`` is any policy config with ``min_norm_range`` (besides lerobot's fields);
-    ``dataset_stats`` defaults to ``dataset_meta.stats`` when only the metadata is given.
+    ``config`` is any policy config with ``min_norm_range`` and ``shared_state_action_range``
+    (besides lerobot's fields); ``dataset_stats`` defaults to ``dataset_meta.stats`` when only the
+    metadata is given. lerobot-train passes only the stats: by then ``make_policy`` has decided
+    ``shared_state_action_range`` from the dataset's feature names.
     """
     if dataset_stats is None and dataset_meta is not None:
         dataset_stats = dataset_meta.stats
-    stats = lp_minmax_stats(dataset_stats, config.min_norm_range) if dataset_stats else None
+    shared = resolve_shared_range(config, None if dataset_meta is None else dataset_meta.features)
+    stats = lp_minmax_stats(dataset_stats, config.min_norm_range, shared=shared) if dataset_stats else None
     features = {**config.input_features, **config.output_features}
     input_steps = [
         RenameObservationsProcessorStep(rename_map={}),

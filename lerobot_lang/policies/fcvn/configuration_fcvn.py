@@ -14,7 +14,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
+from lerobot_lang.policies.common.features import missing_detections_message, pick_camera, resolve_shared_range
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 CONDITIONINGS = ("language", "attention")
@@ -48,15 +49,23 @@ class FCVNConfig(PreTrainedConfig):
     n_obs_steps: int = 1
     """lerobot's field; frames t-1 / t come from ``observation_delta_indices`` instead."""
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
-    """State and action share LP's widened min-max range (``common.processor_minmax``); images keep
-    [0, 1] and get ImageNet's mean/std inside the model; detection rows stay raw."""
+    """State and action get LP's widened min-max range (``common.processor_minmax``: one shared range
+    when they name the same joints); images keep [0, 1] and get ImageNet's mean/std inside the model;
+    detection rows stay raw."""
+    shared_state_action_range: bool | None = None
+    """One min-max range for state and action (LP's rule) or one each. None: decided when the policy
+    is built from a dataset, True when ``observation.state`` and ``action`` name the same joints in
+    the same order (the dataset's feature names), and saved in config.json."""
 
     conditioning: str = "attention"
     """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a
-    dense layer to ``language_feature_dim``. "attention": Ours (§3.4, Fig. 7), LanguagePolicies'
-    44-d attention context [attended detection row ; sentence ; start joints] of the first frame."""
+    dense layer to ``language_feature_dim``; it needs only a camera, the state and the task (any
+    LeRobot dataset). "attention": Ours (§3.4, Fig. 7), LanguagePolicies' 44-d attention context
+    [attended detection row ; sentence ; start joints] of the first frame; it needs the detections
+    ``observation.objects`` (lerobot-lang's builders write them), checked when the config is validated."""
     image_key: str | None = None
-    """Camera feature to read (e.g. ``observation.images.top``); None takes the first image feature."""
+    """Camera feature to read (e.g. ``observation.images.top``); None takes the first image feature
+    that is not a training-only ASOR stream (``<cam>_asor_*``)."""
     image_size: int = 128
     """Square side the frames are resized to before ResNet-18 (paper 224, §4.4; see the docstring)."""
     backbone_weights_path: str | None = None
@@ -111,25 +120,34 @@ class FCVNConfig(PreTrainedConfig):
     def get_scheduler_preset(self) -> None:
         return None
 
+    def set_dataset_feature_metadata(self, features: dict) -> None:
+        """lerobot's ``make_policy`` hook (the dataset's features, with their names): decides the shared range."""
+        resolve_shared_range(self, features)
+
     def validate_features(self) -> None:
-        if not self.image_features:
+        if self.camera_key is None:
             raise ValueError(f"FCVN needs a camera input, got {sorted(self.input_features)}")
         if self.image_key is not None and self.image_key not in self.image_features:
             raise ValueError(f"image_key {self.image_key!r} is not an input; cameras: {sorted(self.image_features)}")
         if self.action_feature is None:
             raise ValueError("FCVN needs an 'action' output feature")
+        objects = self.input_features.get(OBS_OBJECTS)
+        if objects is not None and (problem := objects_shape_problem(objects.shape)):
+            raise ValueError(problem)
         if self.conditioning == "attention":
-            for key in (OBS_STATE, OBS_OBJECTS):
-                if key not in self.input_features:
-                    raise ValueError(f"conditioning='attention' needs the input {key!r}, "
-                                     f"got {sorted(self.input_features)}")
+            if objects is None:  # LP's attention attends over detection rows: say what to do (one line)
+                raise ValueError(missing_detections_message("fcvn --policy.conditioning=attention"))
+            if OBS_STATE not in self.input_features:
+                raise ValueError(f"conditioning='attention' needs the input {OBS_STATE!r}, "
+                                 f"got {sorted(self.input_features)}")
             if self.image_widths[-1] != self.attention_dim:
                 raise ValueError(f"the last image width ({self.image_widths[-1]}) must equal the attention "
                                  f"vector's {self.attention_dim} (Fig. 7 concatenates 44 with 44)")
 
     @property
-    def camera_key(self) -> str:
-        return self.image_key or next(iter(self.image_features))
+    def camera_key(self) -> str | None:
+        """``image_key``, else the first camera that is not an ASOR stream (None: no camera)."""
+        return pick_camera(self.image_features, self.image_key)
 
     @property
     def action_dim(self) -> int:

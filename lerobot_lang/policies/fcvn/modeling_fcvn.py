@@ -27,6 +27,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import EpisodeCache, first_frame_cache
+from lerobot_lang.policies.common.features import resolve_shared_range
 from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel, LPNetworkConfig
 from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
 
@@ -169,7 +170,8 @@ class FCVNPolicy(PreTrainedPolicy):
         """Each training episode's first frame (attention conditioning only; None for inference)."""
         if self.config.conditioning != "attention":
             return None
-        return first_frame_cache(dataset_meta, dataset_stats, self.config.min_norm_range)
+        return first_frame_cache(dataset_meta, dataset_stats, self.config.min_norm_range,
+                                 shared_range=resolve_shared_range(self.config))
 
     def get_optim_params(self):
         return [p for p in self.parameters() if p.requires_grad]

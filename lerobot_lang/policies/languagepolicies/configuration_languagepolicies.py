@@ -12,7 +12,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
+from lerobot_lang.policies.common.features import missing_detections_message, resolve_shared_range
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 from lerobot_lang.policies.common.text_encoding import check_text_encoder
 
@@ -46,6 +47,10 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
     """LP min-max for state and action; images unused. ``observation.objects`` is typed STATE by
     lerobot but the processor leaves it raw (``normalize_observation_keys``)."""
+    shared_state_action_range: bool | None = None
+    """One min-max range for state and action (LP's rule) or one each. None: decided when the policy
+    is built from a dataset, True when ``observation.state`` and ``action`` name the same joints in
+    the same order (the dataset's feature names), and saved in config.json."""
 
     # Language.
     text_encoder: str = "minilm"
@@ -164,14 +169,19 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     def get_scheduler_preset(self) -> None:
         return None
 
+    def set_dataset_feature_metadata(self, features: dict) -> None:
+        """lerobot's ``make_policy`` hook (the dataset's features, with their names): decides the shared range."""
+        resolve_shared_range(self, features)
+
     def validate_features(self) -> None:
         state = self.input_features.get(OBS_STATE)
         objects = self.input_features.get(OBS_OBJECTS)
-        if state is None or objects is None:
-            raise ValueError(f"LanguagePolicies needs the inputs {OBS_STATE!r} and {OBS_OBJECTS!r}, "
-                             f"got {sorted(self.input_features)}")
-        if len(objects.shape) != 2 or objects.shape[1] != OBJECT_ROW_DIM:
-            raise ValueError(f"{OBS_OBJECTS} must be (n_detections, 5) rows, got shape {objects.shape}")
+        if objects is None:  # LP's perception is a detector: inherent, so say what to do (one line)
+            raise ValueError(missing_detections_message("languagepolicies"))
+        if state is None:
+            raise ValueError(f"LanguagePolicies needs the input {OBS_STATE!r}, got {sorted(self.input_features)}")
+        if problem := objects_shape_problem(objects.shape):
+            raise ValueError(problem)
         if self.action_feature is None or self.action_feature.shape != state.shape:
             raise ValueError("LanguagePolicies predicts the next state: the action must have the state's shape")
         if len(self.trajectory_dim_weights) != state.shape[0]:
@@ -184,7 +194,7 @@ class LanguagePoliciesConfig(PreTrainedConfig):
 
     @property
     def n_detections(self) -> int:
-        return self.input_features[OBS_OBJECTS].shape[0]
+        return self.input_features[OBS_OBJECTS].shape[0] // OBJECT_ROW_DIM
 
     @property
     def context_dim(self) -> int:

@@ -24,6 +24,7 @@ from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import EpisodeCache, EpisodeDraw, episode_cache
+from lerobot_lang.policies.common.features import resolve_shared_range
 from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel
 from lerobot_lang.policies.common.text_encoding import batch_tasks
 
@@ -49,7 +50,8 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         self.model = LanguagePoliciesModel(config)
         # whole episodes of the training dataset (None without dataset_meta: inference only)
         self.episodes: EpisodeCache | None = episode_cache(dataset_meta, dataset_stats, config.min_norm_range,
-                                                           config.max_length, split_subtasks=config.train_on_subtasks)
+                                                           config.max_length, split_subtasks=config.train_on_subtasks,
+                                                           shared_range=resolve_shared_range(config))
         self.reset()
 
     def get_optim_params(self) -> dict:
@@ -79,7 +81,7 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         """One control step as a chunk of one, (B, 1, D); advances the episode state."""
         self.eval()
         state = batch[OBS_STATE]
-        objects = batch[OBS_OBJECTS].reshape(state.shape[0], -1, OBJECT_ROW_DIM)  # the batch step leaves 2-D features unbatched
+        objects = batch[OBS_OBJECTS].reshape(state.shape[0], -1, OBJECT_ROW_DIM)  # (B, 30) or one unbatched (30,)
         tasks = batch_tasks(batch, state.shape[0])
         if self._h is None:
             self._begin_episode(state, objects, tasks)

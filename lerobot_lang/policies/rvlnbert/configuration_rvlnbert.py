@@ -14,7 +14,8 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
+from lerobot_lang.policies.common.features import pick_camera, resolve_shared_range
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 
@@ -26,6 +27,8 @@ class RVLNBertConfig(PreTrainedConfig):
     Inputs: ``observation.state`` (joints + gripper, min-max normalised), ``observation.objects``
     (6x5 detection rows ``[class_id, ymin, xmin, ymax, xmax]``, raw), optionally one camera for a few
     patch tokens, and the batch's ``task``. Output: the next normalised joint state (``action``).
+    On a dataset without ``observation.objects`` (any LeRobot dataset) the camera's patch tokens are
+    the only visual tokens and the target-selection loss is off; a camera is then required.
 
     Training under unmodified ``lerobot-train`` (truncated BPTT over windows): every sampled frame t
     comes with the ``n_steps`` frames t-n+1..t (``observation_delta_indices`` and
@@ -40,8 +43,13 @@ class RVLNBertConfig(PreTrainedConfig):
     n_obs_steps: int = 1
     """lerobot's field; the window comes from ``observation_delta_indices`` instead."""
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
-    """State and action share LP's widened min-max range (``common.processor_minmax``); detection rows
-    stay raw (their boxes are already in [0, 1]); images keep [0, 1]."""
+    """State and action get LP's widened min-max range (``common.processor_minmax``: one shared range
+    when they name the same joints); detection rows stay raw (their boxes are already in [0, 1]);
+    images keep [0, 1]."""
+    shared_state_action_range: bool | None = None
+    """One min-max range for state and action (LP's rule) or one each. None: decided when the policy
+    is built from a dataset, True when ``observation.state`` and ``action`` name the same joints in
+    the same order (the dataset's feature names), and saved in config.json."""
 
     n_steps: int = 8
     """Training window (truncated BPTT length). VLN-BERT trains on whole episodes of <= 15 actions."""
@@ -64,7 +72,8 @@ class RVLNBertConfig(PreTrainedConfig):
 
     # Per-step tokens.
     image_key: str | None = None
-    """Camera for the patch tokens; None takes the first image feature, if any."""
+    """Camera for the patch tokens; None takes the first image feature that is not a training-only
+    ASOR stream (``<cam>_asor_*``), if any."""
     use_image: bool = True
     """False: object tokens only (no patch tokens, no camera needed)."""
     image_size: int = 64
@@ -100,13 +109,19 @@ class RVLNBertConfig(PreTrainedConfig):
     def get_scheduler_preset(self) -> None:
         return None
 
+    def set_dataset_feature_metadata(self, features: dict) -> None:
+        """lerobot's ``make_policy`` hook (the dataset's features, with their names): decides the shared range."""
+        resolve_shared_range(self, features)
+
     def validate_features(self) -> None:
-        for key in (OBS_STATE, OBS_OBJECTS):
-            if key not in self.input_features:
-                raise ValueError(f"rvlnbert needs the input {key!r}, got {sorted(self.input_features)}")
-        objects = self.input_features[OBS_OBJECTS]
-        if len(objects.shape) != 2 or objects.shape[1] != OBJECT_ROW_DIM:
-            raise ValueError(f"{OBS_OBJECTS} must be (n_detections, 5) rows, got shape {objects.shape}")
+        if OBS_STATE not in self.input_features:
+            raise ValueError(f"rvlnbert needs the input {OBS_STATE!r}, got {sorted(self.input_features)}")
+        if not self.uses_detections and self.camera_key is None:
+            raise ValueError(f"rvlnbert needs the detections {OBS_OBJECTS!r} or a camera for its patch tokens "
+                             f"(with --policy.use_image=true), got {sorted(self.input_features)}")
+        objects = self.input_features.get(OBS_OBJECTS)
+        if objects is not None and (problem := objects_shape_problem(objects.shape)):
+            raise ValueError(problem)
         if self.action_feature is None:
             raise ValueError("rvlnbert needs an 'action' output feature")
         if self.use_image and self.image_key is not None and self.image_key not in self.image_features:
@@ -115,9 +130,14 @@ class RVLNBertConfig(PreTrainedConfig):
     @property
     def camera_key(self) -> str | None:
         """The camera read for patch tokens, or None (no image, or ``use_image=False``)."""
-        if not self.use_image or not self.image_features:
+        if not self.use_image:
             return None
-        return self.image_key or next(iter(self.image_features))
+        return pick_camera(self.image_features, self.image_key)
+
+    @property
+    def uses_detections(self) -> bool:
+        """Object tokens from ``observation.objects`` (and the target-selection loss), when the dataset has it."""
+        return OBS_OBJECTS in self.input_features
 
     @property
     def state_dim(self) -> int:

@@ -16,6 +16,10 @@
   state's cross / self attention scores;
 * the continuous action (7 next joints) is an MLP on s_t (facts §5.1: attention-score logits only
   suit discrete choices).
+
+Without detections (a LeRobot dataset that has none: ``config.uses_detections`` is False) the
+visual tokens are the image patches alone, and the target-selection loss is off (no rows to
+select from; ``last_target_probs`` stays None).
 """
 
 from __future__ import annotations
@@ -32,6 +36,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import N_CLASS_IDS, OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import first_frame_cache
+from lerobot_lang.policies.common.features import resolve_shared_range
 from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
 
 from .configuration_rvlnbert import RVLNBertConfig
@@ -182,7 +187,7 @@ class RVLNBertModel(nn.Module):
         self.language = InstructionEncoder(config)
         self.state_input = nn.Linear(d + config.state_dim, d)
         self.state_input_norm = nn.LayerNorm(d)
-        self.objects = ObjectTokens(d)
+        self.objects = ObjectTokens(d) if config.uses_detections else None
         self.patches = PatchTokens(d, config.patch_grid, config.image_size) if config.camera_key else None
         self.layers = nn.ModuleList(CrossModalLayer(config) for _ in range(config.n_layers))
         self.match_norm = nn.LayerNorm(d)
@@ -193,11 +198,16 @@ class RVLNBertModel(nn.Module):
     def encode(self, sentences: list[str]) -> Language:
         return self.language(sentences)
 
-    def step(self, state: Tensor, language: Language, joints: Tensor, objects: Tensor,
+    def step(self, state: Tensor, language: Language, joints: Tensor, objects: Tensor | None,
              image: Tensor | None) -> StepOutput:
-        """One time step from s_{t-1} (B, d): joints (B, D), objects (B, N, 5), image (B, 3, H, W) or None."""
+        """One time step from s_{t-1} (B, d): joints (B, D), objects (B, N, 5) or None (patch tokens
+        alone), image (B, 3, H, W) or None."""
         state_in = self.state_input_norm(torch.tanh(self.state_input(torch.cat([state, joints], dim=-1))))
-        visual, object_valid = self.objects(objects)
+        if objects is not None:
+            visual, object_valid = self.objects(objects)
+        else:
+            visual = state_in.new_zeros(state_in.shape[0], 0, state_in.shape[1])
+            object_valid = torch.zeros(state_in.shape[0], 0, dtype=torch.bool, device=state_in.device)
         visual_valid = object_valid
         if self.patches is not None:
             patches = self.patches(image)
@@ -212,7 +222,7 @@ class RVLNBertModel(nn.Module):
         att_visual = (torch.softmax(visual_scores, -1)[..., None] * visual).sum(1)
         matched = self.match_norm(att_language * att_visual)
         new_state = self.state_norm(self.state_update(torch.cat([x[:, 0], matched], dim=-1)))
-        n_objects = objects.shape[1]
+        n_objects = 0 if objects is None else objects.shape[1]
         return StepOutput(new_state, self.action_head(new_state), visual_scores[:, :n_objects], object_valid)
 
 
@@ -237,8 +247,11 @@ class RVLNBertPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.model = RVLNBertModel(config)
-        # each training episode's first frame, for its target row (None for inference)
-        self.episodes = first_frame_cache(dataset_meta, dataset_stats, config.min_norm_range)
+        # each training episode's first frame, for its target row (None for inference or without detections)
+        self.episodes = None
+        if config.uses_detections:
+            self.episodes = first_frame_cache(dataset_meta, dataset_stats, config.min_norm_range,
+                                              shared_range=resolve_shared_range(config))
         self.reset()
 
 
@@ -269,11 +282,13 @@ class RVLNBertPolicy(PreTrainedPolicy):
         if self._state is None:
             self._language = self.model.encode(batch_tasks(batch, joints.shape[0]))
             self._state = self._language.cls
-        objects = batch[OBS_OBJECTS].reshape(joints.shape[0], -1, OBJECT_ROW_DIM)
+        objects = None
+        if self.config.uses_detections:
+            objects = batch[OBS_OBJECTS].reshape(joints.shape[0], -1, OBJECT_ROW_DIM)
         image = batch[self.config.camera_key] if self.config.camera_key else None
         out = self.model.step(self._state, self._language, joints, objects, image)
         self._state = out.state
-        self.last_target_probs = torch.softmax(out.target_logits, dim=-1)
+        self.last_target_probs = torch.softmax(out.target_logits, dim=-1) if objects is not None else None
         return out
 
     # ------------------------------------------------------------------------------ training
@@ -283,21 +298,26 @@ class RVLNBertPolicy(PreTrainedPolicy):
         b, n = joints.shape[:2]
         pad = batch.get(f"{OBS_STATE}_is_pad", torch.zeros(b, n, dtype=torch.bool, device=joints.device))
         language = self.model.encode(batch_tasks(batch, b))
-        slots = self._target_slots(batch)
+        detections = self.config.uses_detections
+        slots = self._target_slots(batch) if detections else None
         camera = self.config.camera_key
         state = language.cls
         mse, ce = joints.new_zeros(b), joints.new_zeros(b)
         for k in range(n):
             image = batch[camera][:, k] if camera else None
-            out = self.model.step(state, language, joints[:, k], batch[OBS_OBJECTS][:, k], image)
+            objects = batch[OBS_OBJECTS][:, k].reshape(b, -1, OBJECT_ROW_DIM) if detections else None
+            out = self.model.step(state, language, joints[:, k], objects, image)
             real = (~pad[:, k]).float()
             state = torch.where(pad[:, k, None], language.cls, out.state)  # the episode starts after the padding
             mse = mse + real * ((out.action - actions[:, k]) ** 2).mean(-1)
-            ce = ce + real * target_loss(out.target_logits, out.object_valid, slots)
+            if detections:
+                ce = ce + real * target_loss(out.target_logits, out.object_valid, slots)
         steps = (~pad).sum(1).clamp(min=1)
         mse, ce = mse / steps, ce / steps
         total = mse + self.config.target_loss_weight * ce
-        info = {"mse_loss": mse.detach().mean().item(), "target_loss": ce.detach().mean().item()}
+        info = {"mse_loss": mse.detach().mean().item()}
+        if detections:
+            info["target_loss"] = ce.detach().mean().item()
         return (total if reduction == "none" else total.mean()), info
 
     def _target_slots(self, batch: dict[str, Tensor]) -> Tensor:

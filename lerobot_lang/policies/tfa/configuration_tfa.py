@@ -7,7 +7,9 @@ masks the frame with the target's detection box from the sim's segmentation rend
 segmentation); ``teacher="learned"`` trains a task attention network (ASOR-EA's, eqs 5.8-5.10) on
 its own losses (L1 + shape/colour classification of the attention-pooled features, as the
 teacher's classifier in [2]) and uses its masked frame, detached, as m. At inference the teacher
-is not used. Shared fields and sizes: ``VaeGanMdnBaseConfig``.
+is not used. The box teacher needs detections (``observation.objects``, our sim): on a dataset
+without them the teacher defaults to "learned", and an explicit ``teacher="box"`` fails when the
+config is validated, naming ``--policy.teacher=learned``. Shared fields and sizes: ``VaeGanMdnBaseConfig``.
 """
 
 from __future__ import annotations
@@ -26,8 +28,10 @@ TEACHERS = ("box", "learned")
 class TFAConfig(VaeGanMdnBaseConfig):
     """TFA: text-conditioned VAE-GAN that also generates the teacher's masked frame."""
 
-    teacher: str = "box"
-    """Where m comes from: "box" (the target's detection box, a box-level segmentation) or "learned"."""
+    teacher: str | None = None
+    """Where m comes from: "box" (the target's detection box, a box-level segmentation; needs
+    ``observation.objects`` and ``task_code="parse"``) or "learned". None: "box" when the task is parsed
+    against detections (our sim), else "learned"; resolved when the policy is built (saved in config.json)."""
     attention_widths: tuple[int, int] = (16, 32)
     """Conv widths of the learned teacher's feature tower."""
     attention_dim: int = 32
@@ -43,5 +47,14 @@ class TFAConfig(VaeGanMdnBaseConfig):
 
     def __post_init__(self):
         super().__post_init__()
-        if self.teacher not in TEACHERS:
+        if self.teacher is not None and self.teacher not in TEACHERS:
             raise ValueError(f"teacher must be one of {TEACHERS}, got {self.teacher!r}")
+
+    def validate_features(self) -> None:
+        super().validate_features()
+        if self.teacher is None:
+            self.teacher = "box" if self.task_code == "parse" else "learned"
+        if self.teacher == "box" and self.task_code != "parse":
+            raise ValueError("tfa's teacher=box masks the frame with the target's detection box: it needs the "
+                             "detections observation.objects (and task_code=parse), which this dataset does not "
+                             "have; use --policy.teacher=learned")

@@ -2,7 +2,8 @@
 
 Seed 001 chapter 2 and Table 5.1's "w/o att. [56]" column: a VAE-GAN whose latent z (of the whole
 frame, no attention, no text in the encoder) feeds the 3-layer LSTM-MDN together with a one-hot of
-the task. Our task one-hot is over the catalog's 23 target classes. Shared fields and sizes:
+the task. Our task one-hot is over the catalog's 23 target classes (``task_code="parse"``, our sim)
+or over the dataset's task table (``task_code="task_index"``, any LeRobot dataset). Shared fields and sizes:
 :class:`~lerobot_lang.policies.common.vaegan.configuration_vaegan_base.VaeGanMdnBaseConfig`.
 """
 

@@ -12,8 +12,18 @@ from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBS_OBJECTS, TOP_CAMERA
+from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
+from lerobot_lang.policies.common.features import (
+    ASOR_TARGET,
+    missing_detections_message,
+    pick_camera,
+    resolve_shared_range,
+)
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
+
+from .task_codes import N_CLASSES, N_COLOURS, N_SHAPES
+
+TASK_CODES = ("parse", "task_index")
 
 
 @dataclass
@@ -29,10 +39,32 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     """One observation per inference step (the LSTM carries the history)."""
     normalization_mapping: dict[str, NormalizationMode] = field(default_factory=minmax_normalization_mapping)
     """Images stay in [0, 1] (the generator's sigmoid range); state and action min-max to [-1, 1]
-    with one shared range (``common.processor_minmax``). Only ``observation.state`` among the
-    observations is normalised; the detection rows stay raw."""
-    camera_key: str = TOP_CAMERA
-    """The camera the policy sees (the lang_tabletop env's ``top``)."""
+    (``common.processor_minmax``: one shared range when they name the same joints). Only
+    ``observation.state`` among the observations is normalised; the detection rows stay raw."""
+    shared_state_action_range: bool | None = None
+    """One min-max range for state and action (LP's rule) or one each. None: decided when the policy
+    is built from a dataset, True when ``observation.state`` and ``action`` name the same joints in
+    the same order (the dataset's feature names), and saved in config.json."""
+    camera_key: str | None = None
+    """The camera the policy sees. None: the first camera among the input features that is not a
+    training-only ASOR stream (``<cam>_asor_*``), resolved when the policy is built (saved in
+    config.json); e.g. ``observation.images.top`` on our sim."""
+
+    # The task (see ``task_codes``).
+    task_code: str | None = None
+    """How the task becomes a code: "parse" (the sentence parsed against the detected scene
+    ``observation.objects``: a one-hot over the catalog's 23 target classes; our sim) or
+    "task_index" (the instruction alone: a one-hot over the training dataset's task table, lerobot's
+    ``meta/tasks``; any LeRobot dataset). None: "parse" when the dataset has ``observation.objects``,
+    else "task_index"; resolved when the policy is built and saved in config.json."""
+    task_vocabulary: list[str] | None = None
+    """"task_index": the training dataset's task strings in ``task_index`` order, read from
+    ``dataset_meta.tasks`` when the policy is built (saved in config.json). At inference a sentence
+    not in it takes the code of the most similar task (MiniLM similarity, one warning)."""
+    target_label_sizes: list[int] | None = None
+    """(object labels, colour labels) of ``observation.asor_target``, read from the training dataset
+    (its ``asor.json`` label lists, else the feature's max + 1) when an ASOR type trains on a dataset
+    without detections; sizes the discriminator's and the attention's shape/colour heads."""
 
     # Visual network.
     latent_dim: int = 64
@@ -50,12 +82,13 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     motor_uses_state: bool = True
     """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
     proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
-    residual_action: bool = True
+    residual_action: bool | None = None
     """Our addition (not the authors'): the MDN means are offsets from the current normalised state,
     i.e. the motor network predicts the next command's change. State and action share one min-max
     range (``common.processor_minmax``), so state + offset is the next command exactly. With absolute
     means a 400-step CPU run drifted 0.105 rad/step off the demos while "repeat the state" is 0.024
-    off (RESULTS.md). Needs the state's first dims to be the action's joints (true in lang_tabletop)."""
+    off (RESULTS.md). Needs the state and the action to name the same joints (lang_tabletop does).
+    None: True exactly when they do (``shared_state_action_range``), resolved when the policy is built."""
     sequence_length: int = 4
     """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
     memory_reset_every: int = 60
@@ -112,10 +145,29 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     def get_scheduler_preset(self) -> None:
         return None
 
+    def set_dataset_feature_metadata(self, features: dict) -> None:
+        """lerobot's ``make_policy`` hook (the dataset's features, with their names): decides the shared range."""
+        resolve_shared_range(self, features)
+
     def validate_features(self) -> None:
-        missing = [k for k in (self.camera_key, OBS_STATE, OBS_OBJECTS) if k not in self.input_features]
+        """Checks the features and resolves ``camera_key``, ``task_code``, the shared range and ``residual_action``."""
+        self.camera_key = pick_camera(self.image_features, self.camera_key)
+        if self.camera_key is None:
+            raise ValueError(f"{self.type} needs a camera input (an observation.images.* feature); "
+                             f"got {sorted(self.input_features)}")
+        if self.task_code is None:
+            self.task_code = "parse" if OBS_OBJECTS in self.input_features else "task_index"
+        if self.task_code not in TASK_CODES:
+            raise ValueError(f"task_code must be one of {TASK_CODES}, got {self.task_code!r}")
+        if self.task_code == "parse" and OBS_OBJECTS not in self.input_features:
+            raise ValueError(missing_detections_message(f"{self.type} --policy.task_code=parse") +
+                             " Or code the task from the instruction: --policy.task_code=task_index.")
+        missing = [k for k in (self.camera_key, OBS_STATE) if k not in self.input_features]
         if missing:
             raise ValueError(f"{self.type} needs the inputs {missing}; got {sorted(self.input_features)}")
+        objects = self.input_features.get(OBS_OBJECTS)
+        if objects is not None and (problem := objects_shape_problem(objects.shape)):
+            raise ValueError(problem)
         camera = self.input_features[self.camera_key]
         if camera.type != FeatureType.VISUAL or len(camera.shape) != 3 or camera.shape[1] % 16 or camera.shape[2] % 16:
             raise ValueError(f"{self.camera_key} must be a (C, H, W) image with H, W divisible by 16, got {camera.shape}")
@@ -125,9 +177,50 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
                                  "(made by `lerobot-lang augment asor`); it is missing or shaped differently")
         if self.action_feature is None:
             raise ValueError(f"{self.type} needs an {ACTION!r} output feature")
+        shared = resolve_shared_range(self)
+        if self.residual_action is None:
+            self.residual_action = shared and self.state_dim >= self.action_dim
+        if self.residual_action and not shared:
+            raise ValueError("residual_action=true adds the MDN's offsets to the normalised state: it needs "
+                             "observation.state and action to name the same joints (one shared min-max range); "
+                             "set --policy.residual_action=false")
         if self.residual_action and self.state_dim < self.action_dim:
             raise ValueError(f"residual_action needs observation.state ({self.state_dim}) to hold the "
                              f"{self.action_dim} action joints; set --policy.residual_action=false")
+
+    @property
+    def target_labels(self) -> str:
+        """Where the discriminator's (shape, colour) labels of the target come from: "catalog" (the
+        parsed target's catalog class), "asor_target" (the ASOR types on a dataset without
+        detections: ``observation.asor_target``, the pasted target of the ASOR streams) or "task"
+        (the task code as the shape label, one colour)."""
+        if self.task_code == "parse":
+            return "catalog"
+        if self.training_streams and ASOR_TARGET in self.input_features:
+            return "asor_target"
+        return "task"
+
+    @property
+    def task_dim(self) -> int:
+        """Width of the task one-hot: the catalog's 23 classes, or the task table's size."""
+        if self.task_code == "parse":
+            return N_CLASSES
+        if not self.task_vocabulary:
+            raise ValueError(f"{self.type} with task_code='task_index' needs the training dataset's task table: "
+                             "build the policy with dataset_meta (lerobot's make_policy passes it)")
+        return len(self.task_vocabulary)
+
+    @property
+    def label_sizes(self) -> tuple[int, int]:
+        """(shape labels, colour labels) of the discriminator's heads (each + 1 for "fake")."""
+        if self.target_labels == "catalog":
+            return N_SHAPES, N_COLOURS
+        if self.target_labels == "asor_target":
+            if not self.target_label_sizes:
+                raise ValueError(f"{self.type} reads {ASOR_TARGET}: build the policy with dataset_meta "
+                                 "(lerobot's make_policy passes it) or set --policy.target_label_sizes")
+            return int(self.target_label_sizes[0]), int(self.target_label_sizes[1])
+        return self.task_dim, 1
 
     @property
     def image_shape(self) -> tuple[int, int, int]:

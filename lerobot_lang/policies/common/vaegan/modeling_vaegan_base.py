@@ -29,9 +29,13 @@ inference the LSTM state is carried from step to step and reset every ``memory_r
 (the authors reset it every 60 steps on the robot, §3.3); the action is the mean of the most
 probable MDN component (§3.3) and the latent is the encoder's mean mu_z.
 
-The task (every type): the target object's catalog class id, parsed from the ``task`` sentence against
-the detected scene (``task_codes``). Inference needs only the camera ``camera_key``,
-``observation.state``, ``observation.objects`` and ``task``; ASOR's augmented streams are training-only.
+The task (every type, ``task_codes``): with ``task_code="parse"`` (our sim) the target object's
+catalog class id, parsed from the ``task`` sentence against the detected scene; with
+``task_code="task_index"`` (any LeRobot dataset) the sentence's index in the training dataset's task
+table. The discriminator's (shape, colour) labels follow (``config.target_labels``): the catalog
+class, ``observation.asor_target`` (ASOR types without detections) or the task index. Inference needs
+only the camera ``camera_key``, ``observation.state``, ``task`` and, for "parse",
+``observation.objects``; ASOR's augmented streams and ``observation.asor_target`` are training-only.
 """
 
 from __future__ import annotations
@@ -43,12 +47,14 @@ import torch.nn.functional as F
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBS_OBJECTS
+from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.features import ASOR_TARGET
+from lerobot_lang.sidecar import asor_path, read_asor
 
 from .configuration_vaegan_base import VaeGanMdnBaseConfig
 from .losses import class_loss, fake_labels, frozen, kl_to_standard_normal, mdn_mode, mdn_nll, sample_latent
 from .networks import ConvEncoder, Discriminator, Generator, MotorMDN, TaskAttention
-from .task_codes import N_CLASSES, N_COLOURS, N_SHAPES, object_labels, target_class_ids, task_one_hot
+from .task_codes import TaskVocabulary, object_labels, target_class_ids, task_one_hot
 
 
 @dataclass
@@ -82,12 +88,15 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     def __init__(self, config: VaeGanMdnBaseConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs):
         super().__init__(config)
         config.validate_features()
+        resolve_from_dataset(config, dataset_meta)
         self.config = config
+        self.vocabulary = TaskVocabulary(config.task_vocabulary) if config.task_code == "task_index" else None
         shape, widths, dz = config.image_shape, config.widths, config.latent_dim
-        self.encoder = ConvEncoder(shape, widths, dz, N_CLASSES if self.encoder_uses_task else 0, config.task_channels)
+        task_dim = config.task_dim
+        self.encoder = ConvEncoder(shape, widths, dz, task_dim if self.encoder_uses_task else 0, config.task_channels)
         self.generator = Generator(shape, widths, dz, self.n_generated_images)
-        self.discriminator = Discriminator(shape, widths, N_SHAPES, N_COLOURS)
-        motor_inputs = dz + N_CLASSES + (config.state_dim if config.motor_uses_state else 0)
+        self.discriminator = Discriminator(shape, widths, *config.label_sizes)
+        motor_inputs = dz + task_dim + (config.state_dim if config.motor_uses_state else 0)
         self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components, config.action_dim)
         self._discriminator_optimizer: torch.optim.Optimizer | None = None
         self.reset()
@@ -137,8 +146,10 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         steps = self._sequence_length(batch)
         frame_task = task.repeat_interleave(steps, 0)
         frame_ids = class_ids.repeat_interleave(steps, 0)
-        labels = object_labels(frame_ids)
-        objects = batch[OBS_OBJECTS].reshape(-1, *batch[OBS_OBJECTS].shape[-2:])
+        labels = self._labels(batch, frame_ids)
+        objects = None  # the detection rows: only the parsed task and TFA's box teacher read them
+        if self.config.task_code == "parse":
+            objects = batch[OBS_OBJECTS].reshape(-1, batch[OBS_OBJECTS].shape[-1] // OBJECT_ROW_DIM, OBJECT_ROW_DIM)
         keys = [self.config.camera_key, *map(self.config.stream_key, self.config.training_streams)]
         frames = {key: batch[key].reshape(-1, *self.config.image_shape) for key in keys}
         visual = self.visual_pass(frames, frame_task, frame_ids, labels, objects)
@@ -168,16 +179,21 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     # ------------------------------------------------------------------ pieces
 
     def _task(self, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-        """(class ids (B,), one-hot (B, 23)) of each sample's target, from the window's detections."""
-        class_ids = target_class_ids(self._sentences(batch), batch[OBS_OBJECTS])
+        """(codes (B,), one-hot (B, task_dim)) of each sample: "parse", the target's class id (1..23)
+        from the window's detections; "task_index", the sentence's index in the task table."""
+        if self.vocabulary is not None:
+            codes = self.vocabulary.indices(self._sentences(batch), device=batch[OBS_STATE].device)
+            return codes, F.one_hot(codes, len(self.vocabulary)).float()
+        class_ids = target_class_ids(self._sentences(batch), batch[OBS_OBJECTS].unflatten(-1, (-1, OBJECT_ROW_DIM)))
         return class_ids, task_one_hot(class_ids)
 
     def _inference_task(self, batch: dict) -> torch.Tensor:
         """One-hot of each env's target, resolved when its sentence changes and kept for the episode
         (the target's detection row vanishes while it is hidden, e.g. under the gripper)."""
         sentences = self._sentences(batch)
-        objects = batch[OBS_OBJECTS]
-        objects = objects[None] if objects.ndim == 2 else objects  # lerobot does not batch a single (N, 5) table
+        if self.vocabulary is not None:  # the instruction alone: nothing to keep per episode
+            return self.vocabulary.one_hot(sentences, device=batch[OBS_STATE].device)
+        objects = batch[OBS_OBJECTS].reshape(len(sentences), -1, OBJECT_ROW_DIM)  # (B, 30), or one unbatched (30,)
         if self._episode_sentences is None or len(self._episode_sentences) != len(sentences):
             self._episode_sentences, self._episode_targets = [None] * len(sentences), [0] * len(sentences)
         for i, sentence in enumerate(sentences):
@@ -185,6 +201,16 @@ class VaeGanMdnFramework(PreTrainedPolicy):
                 self._episode_targets[i] = int(target_class_ids([sentence], objects[i : i + 1])[0])
                 self._episode_sentences[i] = sentence
         return task_one_hot(torch.tensor(self._episode_targets, device=objects.device))
+
+    def _labels(self, batch: dict, frame_codes: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """(shape, colour) labels of each frame's target (N = B*S), from ``config.target_labels``."""
+        source = self.config.target_labels
+        if source == "catalog":
+            return object_labels(frame_codes)
+        if source == "asor_target":
+            target = batch[ASOR_TARGET].reshape(-1, 2).long().to(frame_codes.device)
+            return target[:, 0], target[:, 1]
+        return frame_codes, torch.zeros_like(frame_codes)
 
     @staticmethod
     def _sentences(batch: dict) -> list[str]:
@@ -273,5 +299,27 @@ def sample_and_prior(mu: torch.Tensor, log_sigma: torch.Tensor) -> tuple[torch.T
 
 def make_task_attention(config: VaeGanMdnBaseConfig) -> TaskAttention:
     """ASOR-EA's task attention (eqs 5.8-5.10), also TFA's learned teacher, sized by ``config.attention_*``."""
-    return TaskAttention(config.image_shape[0], config.attention_widths, N_CLASSES, config.attention_dim,
-                         config.attention_grid, config.attention_threshold, N_SHAPES, N_COLOURS)
+    return TaskAttention(config.image_shape[0], config.attention_widths, config.task_dim, config.attention_dim,
+                         config.attention_grid, config.attention_threshold, *config.label_sizes)
+
+
+def resolve_from_dataset(config: VaeGanMdnBaseConfig, dataset_meta) -> None:
+    """Fill what a policy built from a dataset reads from it (saved in config.json with the config):
+    the task table for ``task_code="task_index"`` and the label sizes of ``observation.asor_target``."""
+    if dataset_meta is None:
+        return
+    if config.task_code == "task_index" and not config.task_vocabulary:
+        config.task_vocabulary = [str(t) for t in dataset_meta.tasks.sort_values("task_index").index]
+    if config.target_labels == "asor_target" and not config.target_label_sizes:
+        config.target_label_sizes = asor_label_sizes(dataset_meta)
+
+
+def asor_label_sizes(dataset_meta) -> list[int]:
+    """(object labels, colour labels) of ``observation.asor_target``: the feature's largest values + 1
+    (lerobot's stats), or the label lists ``augment asor-clutter`` recorded when they are longer."""
+    largest = torch.as_tensor(dataset_meta.stats[ASOR_TARGET]["max"]).reshape(-1)
+    sizes = [int(largest[0]) + 1, int(largest[1]) + 1]
+    if asor_path(dataset_meta.root).is_file():
+        labels = read_asor(dataset_meta.root).get("labels", {})
+        sizes = [max(sizes[0], len(labels.get("object", []))), max(sizes[1], len(labels.get("color", [])))]
+    return sizes

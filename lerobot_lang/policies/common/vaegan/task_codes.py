@@ -10,10 +10,19 @@ the target's catalog class id (1..23) becomes
 * ``object_labels``: the (shape, colour) labels that the discriminator (eqs 4.2/5.1) and ASOR-EA's
   attention classifier (Sec. "ASOR with Explicit Attention") predict. "Shape" is the catalog's
   kind/shape/size (4 bowl kinds + cup), "colour" one of its 5 colours.
+
+That is ``task_code="parse"``, our sim's default. Any other LeRobot dataset has no detections:
+``task_code="task_index"`` codes the task from the instruction alone, as ASOR and Pay-Attention do
+(a one-hot over the task vocabulary): :class:`TaskVocabulary` is lerobot's task table
+(``meta/tasks``, in ``task_index`` order), kept in the config. A sentence that is not in the table
+(at inference) takes the code of its nearest training task by MiniLM sentence similarity
+(:func:`~lerobot_lang.policies.common.text_encoding.mean_token_embeddings`, cosine), with one
+warning per new sentence; a sentence sharing no known token with any task takes task 0's code.
 """
 
 from __future__ import annotations
 
+import logging
 from functools import lru_cache
 
 import torch
@@ -85,3 +94,42 @@ def target_box_masks(objects: torch.Tensor, class_ids: torch.Tensor, height: int
     inside_x = (xs[None, None, :] >= rows[..., 1:2]) & (xs[None, None, :] <= rows[..., 3:4])  # (B, N, W)
     boxes = inside_y[..., :, None].float() * inside_x[..., None, :].float()  # (B, N, H, W)
     return (boxes * is_target[..., None, None]).amax(dim=1, keepdim=True)
+
+
+class TaskVocabulary:
+    """The training dataset's task strings; a sentence's code is its index (nearest task if unseen)."""
+
+    def __init__(self, tasks: list[str]):
+        if not tasks:
+            raise ValueError("the task vocabulary is empty")
+        self.tasks = list(tasks)
+        self._index = {task: i for i, task in enumerate(self.tasks)}
+        self._task_embeddings: torch.Tensor | None = None
+
+    def __len__(self) -> int:
+        return len(self.tasks)
+
+    def index(self, sentence: str) -> int:
+        """The task's index; an unseen sentence gets (and keeps) the index of the most similar task."""
+        if sentence not in self._index:
+            self._index[sentence] = self._nearest(sentence)
+        return self._index[sentence]
+
+    def indices(self, sentences: list[str], device=None) -> torch.Tensor:
+        return torch.tensor([self.index(s) for s in sentences], dtype=torch.long, device=device)
+
+    def one_hot(self, sentences: list[str], device=None) -> torch.Tensor:
+        return torch.nn.functional.one_hot(self.indices(sentences, device), len(self.tasks)).float()
+
+    def _nearest(self, sentence: str) -> int:
+        from lerobot_lang.policies.common.text_encoding import mean_token_embeddings
+
+        if self._task_embeddings is None:
+            self._task_embeddings = torch.nn.functional.normalize(mean_token_embeddings(self.tasks), dim=-1)
+        query = torch.nn.functional.normalize(mean_token_embeddings([sentence]), dim=-1)[0]
+        similarity = self._task_embeddings @ query
+        best = int(similarity.argmax()) if bool(similarity.abs().max() > 0) else 0
+        logging.getLogger(__name__).warning(
+            "task %r is not one of the %d training tasks: using the code of the most similar one, %r",
+            sentence, len(self.tasks), self.tasks[best])
+        return best
