@@ -15,9 +15,9 @@ examples:
   lerobot-lang repair --root data/merged --from data/pick_a --from data/pick_b
   lerobot-lang repair --root data/pick --from data/pick_old     # after an in-place edit (lerobot keeps DS_old)
 
-lerobot-edit-dataset (delete_episodes, split, merge, remove_feature, ...) does not copy
-meta/ of lerobot-lang, and renumbers episodes. Every frame keeps its episode_uid column, so repair
-finds each episode's task spec, episode files and ASOR draw in the --from datasets (and in DS's own
+lerobot-edit-dataset (delete_episodes, split, merge, remove_feature, ...) does not copy our
+sidecar (task specs, episode files) and renumbers episodes. Every frame keeps its episode_uid
+column, so repair finds each episode's task spec, episode files and ASOR draw in the --from datasets (and in DS's own
 sidecar, if any) and writes DS's sidecar again, in DS's episode order; `lerobot-lang check` then
 passes. The new sidecar is installed atomically and checked; nothing is written if an episode is
 in no source. Exit code 0: repaired (or nothing to do), 1: the repaired sidecar failed the check,

@@ -39,12 +39,13 @@ from torch import Tensor
 
 from lerobot_lang.language import ObjectSpec, parse_command
 from lerobot_lang.language.sentences import generate_paraphrases, make_spec
-from lerobot_lang.sidecar import EPISODES_FILE, episodes_path, read_episode_entries_or_none
+from lerobot_lang.sidecar import EPISODE_UID_FEATURE, EPISODES_FILE, episodes_path, read_episode_entries_or_none
 
 from .constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
 from .processor_minmax import lp_minmax_stats
 
 COLUMNS = (OBS_STATE, ACTION, OBS_OBJECTS, "episode_index", "frame_index", "index")
+REPAIR_HINT = "run `lerobot-lang repair --root DS --from SOURCE_DS` to renumber the task specs"
 
 
 @dataclass
@@ -111,8 +112,9 @@ class EpisodeCache:
         for index, rows in _episode_rows(frames["episode_index"], frames["frame_index"]).items():
             first_index[index] = int(frames["index"][rows[0]])
             if index not in entries:
-                raise ValueError(f"episode {index} of {root} has no entry in {EPISODES_FILE}")
-            episode = {k: v[rows] for k, v in frames.items()}
+                raise ValueError(f"episode {index} of {root} has no entry in {EPISODES_FILE}: {REPAIR_HINT}")
+            _check_uid(root, index, frames, rows, entries[index])
+            episode = {k: v[rows] for k, v in frames.items() if k != EPISODE_UID_FEATURE}
             if split_subtasks and entries[index].get("subtasks"):
                 for sub in entries[index]["subtasks"]:
                     part = {k: v[sub["start"]:sub["end"]] for k, v in episode.items()}
@@ -205,8 +207,9 @@ def _read_frames(root: Path) -> dict[str, np.ndarray]:
     files = sorted((root / "data").glob("**/*.parquet"))
     if not files:
         raise FileNotFoundError(f"no data parquet files under {root / 'data'}")
-    table = pa.concat_tables(pq.read_table(f, columns=list(COLUMNS)) for f in files)
-    frames = {name: _numeric(table.column(name)) for name in COLUMNS}
+    columns = [*COLUMNS, *([EPISODE_UID_FEATURE] if EPISODE_UID_FEATURE in pq.read_schema(files[0]).names else [])]
+    table = pa.concat_tables(pq.read_table(f, columns=columns) for f in files)
+    frames = {name: _numeric(table.column(name)) for name in columns}
     if problem := objects_shape_problem(frames[OBS_OBJECTS].shape[1:]):
         raise ValueError(problem)
     frames[OBS_OBJECTS] = frames[OBS_OBJECTS].reshape(len(frames[OBS_OBJECTS]), -1, OBJECT_ROW_DIM)  # (rows, N, 5)
@@ -234,8 +237,18 @@ def _read_sidecar(root: Path) -> dict[int, dict]:
     entries = read_episode_entries_or_none(root)
     if entries is None:
         raise FileNotFoundError(f"{episodes_path(root)} is missing: LanguagePolicies trains on datasets built by "
-                                "`lerobot-lang build` (it needs each episode's target object and paraphrases)")
+                                "`lerobot-lang build` (it needs each episode's target object and paraphrases); "
+                                f"after lerobot-edit-dataset, {REPAIR_HINT}")
     return {int(e["episode_index"]): e for e in entries}
+
+
+def _check_uid(root: Path, index: int, frames: dict[str, np.ndarray], rows: np.ndarray, entry: dict) -> None:
+    """The episode's uid column (format version 2) must be its entry's: else the sidecar is stale."""
+    if EPISODE_UID_FEATURE not in frames or "uid" not in entry:
+        return
+    if int(frames[EPISODE_UID_FEATURE][rows[0]].reshape(-1)[0]) != int(entry["uid"]):
+        raise ValueError(f"episode {index} of {root} does not match its entry in {EPISODES_FILE} (the dataset was "
+                         f"edited by lerobot's tools): {REPAIR_HINT}")
 
 
 def _episode_rows(episode_index: np.ndarray, frame_index: np.ndarray) -> dict[int, np.ndarray]:

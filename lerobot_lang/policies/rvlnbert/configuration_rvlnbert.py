@@ -25,7 +25,7 @@ class RVLNBertConfig(PreTrainedConfig):
     """Recurrent state-token transformer: instruction once, then per step state + object/patch tokens.
 
     Inputs: ``observation.state`` (joints + gripper, min-max normalised), ``observation.objects``
-    (6x5 detection rows ``[class_id, ymin, xmin, ymax, xmax]``, raw), optionally one camera for a few
+    (LP's six detection rows, float32[30], ``[class_id, ymin, xmin, ymax, xmax]``, raw), optionally one camera for a few
     patch tokens, and the batch's ``task``. Output: the next normalised joint state (``action``).
     On a dataset without ``observation.objects`` (any LeRobot dataset) the camera's patch tokens are
     the only visual tokens and the target-selection loss is off; a camera is then required.
