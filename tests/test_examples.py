@@ -21,7 +21,8 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 EXAMPLES = REPO / "examples"
-FIXTURES = Path(__file__).resolve().parents[2] / "shared/fixtures"
+FIXTURES = next((p for p in (Path(__file__).resolve().parents[2] / "shared/fixtures", Path("/work/shared/fixtures"))
+                 if p.is_dir()), Path("/work/shared/fixtures"))  # ../shared of the checkout, else the workplace's
 LP_SAMPLE = FIXTURES / "languagepolicies_sample"
 ASOR_SPRITES = FIXTURES / "asor_objects_grid"
 BIN = Path(sys.executable).parent
