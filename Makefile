@@ -1,7 +1,8 @@
 # The two newcomer commands (see README): `make demo` and `make test`.
 export MUJOCO_GL ?= egl
 export HF_HUB_OFFLINE ?= 1
-export OMP_NUM_THREADS ?= 1  # one torch thread per process: the tests run subprocesses side by side on 2 cores
+# One torch thread per process: the tests run subprocesses side by side on 2 cores.
+export OMP_NUM_THREADS ?= 1
 VENV_BIN := .venv/bin
 
 .PHONY: setup demo test bench clean
