@@ -61,7 +61,7 @@ import numpy as np
 
 from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
-from lerobot_lang.language.catalog import ObjectSpec, object_from_class_id
+from lerobot_lang.language.catalog import CATALOG_VERSION, ObjectSpec, object_from_class_id
 from lerobot_lang.language.sentences import TaskSpec
 from lerobot_lang.policies.common.constants import N_DETECTIONS, OBJECTS_SHAPE, OBS_OBJECTS, object_feature_names
 
@@ -174,7 +174,7 @@ def build_languagepolicies(
         features=FEATURES,
         robot_type="ur5_languagepolicies",
         overwrite=overwrite,
-        build_info={"builder": "languagepolicies", "src": str(Path(src).resolve()), "normalization": normalization},
+        build_info={"builder": "languagepolicies", "catalog_version": CATALOG_VERSION, "src": str(Path(src).resolve()), "normalization": normalization},
     )
     entries = read_episode_entries(out)
     return LPBuildReport(

@@ -21,6 +21,7 @@ import numpy as np
 
 from lerobot_lang.envs.episode import EpisodeRecord
 from lerobot_lang.errors import Failure, InputError
+from lerobot_lang.language.catalog import CATALOG_VERSION
 from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 
 ATTEMPTS_PER_EPISODE = 5
@@ -99,6 +100,7 @@ def build_sim(
         overwrite=overwrite,
         build_info={
             "builder": "sim",
+            "catalog_version": CATALOG_VERSION,
             "task": task,
             "seed": seed,
             "workers": workers,

@@ -10,6 +10,13 @@ otherwise as the one combined sentence the sim datasets are built with.
 
 MAE needs LP's "planned" trajectory: the scripted expert's joint targets on the same scene (same
 seed), split at the expert's pick/pour boundary. The executed trajectory is the measured joints.
+
+``Att`` (ours, beside LP's Dtc) is the attention accuracy of a ``languagepolicies`` checkpoint: each
+recorded command (with the state and detections it was first given with, see
+``lerobot_lang.envs.recording``) is replayed through the checkpoint's processors, and an
+interaction counts as attended when the argmax of ``last_attention`` at its last command is the
+target's detection row. Dtc also counts missed grasps and pours with no drop; Att isolates the
+selection.
 """
 
 from __future__ import annotations
@@ -24,12 +31,15 @@ import numpy as np
 
 from lerobot_lang.envs.reward_shaping import tcp_path_of
 from lerobot_lang.errors import SubprocessFailed, last_error_line
-from lerobot_lang.metrics import LP_PAPER, METRICS, from_env_infos, lp_table
+from lerobot_lang.metrics import LP_PAPER, METRICS, attention_accuracy, from_env_infos, lp_table
 from lerobot_lang.tasks import bench_protocol, env_args
 
 # LP's generalisation numbers (facts §1.9): Seq on new users' sentences, task completion under lighting.
 PAPER_BY_PROTOCOL = {"benign": LP_PAPER, "heldout": {"Seq": 0.64, "Pour": 0.69, "Pick": 0.93}, "illumination": {"Seq": 0.62}}
 EVAL_SEED = 100_000  # test scenes: far from the builder's hashed expert seeds
+TABLE_KEYS = ("episodes", "success", "nDTW", "SDTW", "disturbed", "recovered",
+              *METRICS[:METRICS.index("Dtc") + 1], "Att", *METRICS[METRICS.index("Dtc") + 1:])
+ATTENTION_TYPES = ("languagepolicies",)  # policies whose attention is computed from state, detections and command
 
 
 def eval_command(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,
@@ -72,32 +82,81 @@ def expert_plan(task: str, seed: int, protocol: str) -> dict[str, np.ndarray]:
     return {"pick": joints[:boundary], "pour": joints[boundary:]} | tcp
 
 
-def interactions(episode: dict, planned: dict[str, np.ndarray]) -> list:
-    """LP interactions of one recorded episode (pick_pour: the pick half, then the pour half)."""
+def interactions(episode: dict, planned: dict[str, np.ndarray], attention_rows: list[int | None] | None = None) -> list:
+    """LP interactions of one recorded episode (pick_pour: the pick half, then the pour half);
+    ``attention_rows`` (one per recorded command) sets each interaction's ``attended``."""
     task, infos, joints = episode["task"], episode["infos"], np.asarray(episode["joints"])
     for info, ok in zip(infos, episode["successes"], strict=True):
         info["is_success"] = ok
     task_id = f"{task}-{episode['seed']}"
     if task == "pick_pour":
         split = next((t for t, i in enumerate(infos) if i["pick_done"]), len(infos) - 1) + 1
-        halves = {"pick": (infos[:split], joints[:split]), "pour": (infos[split - 1:], joints[split - 1:])}
-        return [from_env_infos(kind, part_infos, episode["spec"], planned.get(kind), part_joints, task_id=task_id)
-                for kind, (part_infos, part_joints) in halves.items()]
-    if task in ("pick", "pour"):
-        return [from_env_infos(task, infos, episode["spec"], planned.get(task), joints, task_id=task_id)]
-    raise ValueError(f"LP's metrics cover pick, pour and pick_pour, not {task!r}")
+        halves = {"pick": (0, split), "pour": (split - 1, len(infos))}
+    elif task in ("pick", "pour"):
+        halves = {task: (0, len(infos))}
+    else:
+        raise ValueError(f"LP's metrics cover pick, pour and pick_pour, not {task!r}")
+    results = []
+    for kind, (first, end) in halves.items():
+        result = from_env_infos(kind, infos[first:end], episode["spec"], planned.get(kind), joints[first:end],
+                                task_id=task_id)
+        if attention_rows is not None:
+            commands_from = first + 1 if kind == "pour" else 0  # the pour command comes with the pick's last step
+            result.attended = attended(episode, attention_rows, commands_from, end, infos[end - 1]["target_index"]
+                                       if kind == "pour" else _pick_target(infos[first:end]))
+        results.append(result)
+    return results
 
 
-def score_records(record_dir: Path, protocol: str) -> dict:
+def _pick_target(infos: list[dict]) -> int:
+    """The pick's target: the env's target before the pick is done (then it becomes the bowl)."""
+    return ([i for i in infos if not i["pick_done"]] or infos)[-1]["target_index"]
+
+
+def attended(episode: dict, attention_rows: list[int | None], first: int, end: int, target: int) -> bool | None:
+    """Whether the attention at the last command given in frames [first, end) was on ``target``'s row."""
+    from lerobot_lang.language import ObjectSpec
+
+    given = [(c, row) for c, row in zip(episode.get("commands", []), attention_rows, strict=True)
+             if first <= c["frame"] < end]
+    if not given or given[-1][1] is None:
+        return None
+    command, row = given[-1]
+    target_class = ObjectSpec(**episode["spec"]["scene"][target]).class_id
+    return int(round(command["objects"][row * 5])) == target_class
+
+
+def command_attention_rows(loaded: tuple, episode: dict) -> list[int]:
+    """The detection row (argmax of ``last_attention``) the policy attends to at each recorded command,
+    computed from the state and detections it was first given with."""
+    from lerobot.utils.constants import OBS_STATE
+
+    from lerobot_lang.policies.common.constants import OBS_OBJECTS
+    from lerobot_lang.viz.policy_replay import replay_observations
+
+    rows = []
+    for command in episode.get("commands", []):
+        observations = {OBS_STATE: np.asarray([command["state"]], np.float32),
+                        OBS_OBJECTS: np.asarray([command["objects"]], np.float32)}
+        replay = replay_observations(None, observations, [command["text"]], loaded)
+        rows.append(int(np.argmax(replay.attention[0])))
+    return rows
+
+
+def score_records(record_dir: Path, protocol: str, policy: Path | None = None) -> dict:
+    """LP's table over the recorded episodes, plus nDTW / SDTW, disturbance and recovery rates, and
+    (for a ``languagepolicies`` ``policy``) the attention accuracy ``Att``."""
     from lerobot_lang.envs.recording import read_episodes
 
     episodes = read_episodes(record_dir)
+    loaded = _attention_policy(policy)
     results, fidelity = [], []
     for ep in episodes:
         plan = expert_plan(ep["task"], ep["seed"], protocol)
-        results += interactions(ep, plan)
+        results += interactions(ep, plan, command_attention_rows(loaded, ep) if loaded else None)
         fidelity.append(path_fidelity(ep, plan["tcp"]))
     table = lp_table(results)
+    table["Att"] = attention_accuracy(results)
     table["episodes"] = len(episodes)
     table["success"] = float(np.mean([ep["success"] for ep in episodes])) if episodes else math.nan
     for key in ("nDTW", "SDTW"):
@@ -108,6 +167,15 @@ def score_records(record_dir: Path, protocol: str) -> dict:
     hit = [ep["success"] for ep, d in zip(episodes, disturbed, strict=True) if d]
     table["recovered"] = float(np.mean(hit)) if hit else math.nan
     return table
+
+
+def _attention_policy(policy: Path | None) -> tuple | None:
+    """The loaded checkpoint when its attention can be computed from the recorded commands, else None."""
+    if policy is None or json.loads((Path(policy) / "config.json").read_text()).get("type") not in ATTENTION_TYPES:
+        return None
+    from lerobot_lang.viz.policy_replay import load_policy
+
+    return load_policy(Path(policy))
 
 
 def path_fidelity(episode: dict, expert_tcp: np.ndarray) -> dict[str, float]:
@@ -130,7 +198,7 @@ def markdown_table(tables: dict[str, dict], command: str) -> str:
     cols = list(tables)
     lines = [f"`{command}`", "", "| metric | " + " | ".join(f"{c} (ours) | {c} (LP paper)" for c in cols) + " |",
              "|---|" + "---:|---:|" * len(cols)]
-    for key in ("episodes", "success", "nDTW", "SDTW", "disturbed", "recovered", *METRICS):
+    for key in TABLE_KEYS:
         cells = []
         for c in cols:
             cells += [_fmt(tables[c].get(key)), _fmt(PAPER_BY_PROTOCOL.get(c, {}).get(key))]
@@ -179,7 +247,7 @@ def bench_lp(policy: Path, out: Path, protocols: list[str], task: str, episodes:
         for old in [*(proto_out / "records").glob("episodes-*.jsonl"), *(proto_out / "records").glob("rollouts/*.npz")]:
             old.unlink()
         run_protocol(policy, protocol, task, episodes, batch_size, proto_out, extra_args, subtask_commands)
-        tables[protocol] = score_records(proto_out / "records", protocol)
+        tables[protocol] = score_records(proto_out / "records", protocol, policy)
         if rrd:
             write_rollout_recordings(policy, proto_out)
     write_reports(tables, out, command)

@@ -82,6 +82,35 @@ def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrds[0])],
                             capture_output=True, text=True)
     assert verify.returncode == 0, verify.stderr
+    attention = json.loads((out / "results.json").read_text())["protocols"]["interjection"]["Att"]
+    assert attention in (0.0, 1.0)  # one pick interaction, attended or not
+    assert "| Att |" in (out / "results.md").read_text()
+
+
+def test_attention_accuracy_scores_the_row_attended_at_each_interactions_command(tmp_path):
+    """Sub-task commands: the pick's command (frame 0) and the pour's (once the cup is lifted)."""
+    from lerobot_lang.bench import expert_plan, interactions
+    from lerobot_lang.envs.recording import read_episodes
+    from lerobot_lang.language import ObjectSpec
+    from lerobot_lang.metrics import attention_accuracy
+
+    record_expert_episodes(tmp_path / "records", "pick_pour", seeds=(1,))
+    (episode,) = read_episodes(tmp_path / "records")
+    pick, pour = episode["commands"]
+    assert pick["frame"] == 0 and pour["frame"] > 0 and pick["text"] != pour["text"]
+    spec, scene = episode["spec"], episode["spec"]["scene"]
+
+    def row_of(command, index):
+        class_ids = [round(v) for v in command["objects"][::5]]
+        return class_ids.index(ObjectSpec(**scene[index]).class_id)
+
+    right = [row_of(pick, spec["target_index"]), row_of(pour, spec["bowl_index"])]
+    plan = expert_plan("pick_pour", episode["seed"], "benign")
+    assert [r.attended for r in interactions(episode, plan, right)] == [True, True]
+    wrong = [right[1], right[0]]  # each command's row is the other interaction's target
+    results = interactions(episode, plan, wrong)
+    assert [r.attended for r in results] == [False, False] and attention_accuracy(results) == 0.0
+    assert [r.attended for r in interactions(episode, plan)] == [None, None]
 
 
 def test_the_bench_presets_are_valid_env_protocols():

@@ -13,6 +13,7 @@ import pytest
 
 from lerobot_lang.check import check_dataset
 from lerobot_lang.cli import main
+from lerobot_lang.language.catalog import CATALOG_VERSION
 
 DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_META = "meta/episodes/chunk-000/file-000.parquet"
@@ -201,6 +202,18 @@ def test_a_stale_sidecar_fails_naming_repair(copy, capsys):
     errors = errors_of(report, "task_spec")
     assert code == 1 and [e["episode"] for e in errors] == [0, 1]
     assert all(e["field"] == "uid" and "lerobot-lang repair" in e["message"] for e in errors)
+
+
+def test_a_dataset_of_the_old_object_id_map_is_refused_in_one_line(copy, capsys):
+    """Built before lerobot-lang used LP's map_bowls ids (no catalog_version recorded, i.e. version 1)."""
+    build = json.loads((copy / "meta/lerobot_lang/build.json").read_text())
+    assert build["catalog_version"] == CATALOG_VERSION == 2
+    del build["catalog_version"]
+    (copy / "meta/lerobot_lang/build.json").write_text(json.dumps(build))
+    code, report = check_json(copy, capsys)
+    (error,) = [f for f in report["findings"] if f["severity"] == "error"]
+    assert code == 1 and (error["file"], error["field"]) == ("meta/lerobot_lang/build.json", "catalog_version")
+    assert "map version 1" in error["message"] and "rebuild it" in error["message"]
 
 
 def test_a_feature_without_statistics_fails(copy, capsys):

@@ -27,7 +27,7 @@ FEATURES = {
     OBS_OBJECTS: PolicyFeature(type=FeatureType.STATE, shape=(30,)),  # 6 detection rows of 5, flat
 }
 ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
-# A red cup (21) on the left, a blue cup (23) on the right, a yellow bowl (2), three empty rows.
+# A red cup (21) on the left, a blue cup (23) on the right, a small red round bowl (2), three empty rows.
 SCENE = torch.tensor([[21, 0.4, 0.1, 0.5, 0.2], [23, 0.4, 0.7, 0.5, 0.8], [2, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
                      dtype=torch.float32)
 
@@ -247,7 +247,7 @@ def test_episode_cache_gives_whole_episodes_from_their_start(tiny_dataset):
     draw = policy.episodes.draw(torch.tensor([1, 1, 0]), paraphrase_prob=0.0)
     lengths = [entries[i]["length"] for i in (1, 1, 0)]
     assert draw.length.tolist() == lengths and draw.mask.sum(1).tolist() == lengths
-    assert torch.equal(draw.targets[0], draw.targets[1]) and draw.sentences[2] == entries[0]["task"]
+    assert torch.equal(draw.targets[0], draw.targets[1]) and draw.sentences[draw.sentence_ids[2, 0]] == entries[0]["task"]
     assert draw.phase[0, 0] == 0 and draw.phase[0, lengths[0] - 1] == 1 and draw.phase[0, -1] == 1
     assert (draw.target_slots[:, 0].sum(1) == 1).all()  # exactly one detection row is the target cup
     assert draw.targets.abs().max() <= 1 + 1e-5 and draw.start.abs().max() <= 1 + 1e-5
@@ -310,6 +310,40 @@ def test_training_loss_decreases(tiny_dataset, adaptive):
     assert np.mean(losses[-5:]) < 0.7 * np.mean(losses[:3]), losses
     per_sample, _ = policy.forward(batch, reduction="none")
     assert per_sample.shape == (4,)
+
+
+@pytest.mark.parametrize("adaptive", [False, True])
+def test_the_fast_rollout_gives_todays_losses_and_gradients_on_the_same_batch(tiny_dataset, adaptive):
+    """rollout_active (each trajectory's own steps, context terms once) against the plain rollout."""
+    policy = make_policy(dataset_meta(tiny_dataset), max_length=64, adaptive=adaptive).train()
+    draw = policy.episodes.draw(torch.tensor([0, 1, 2, 1, 0]), paraphrase_prob=0.0)
+    assert len(set(draw.length.tolist())) > 1  # trajectories of different lengths: the active set shrinks
+    results = []
+    for reference in (True, False):
+        policy.zero_grad()
+        torch.manual_seed(3)  # the same dropout mask in the duration head
+        losses = policy._losses(draw, reference=reference)
+        sum(loss.sum() for loss in losses.values()).backward()
+        results.append((losses, [p.grad.clone() for p in policy.parameters() if p.grad is not None]))
+    (today, today_grads), (fast, fast_grads) = results
+    for name in today:
+        torch.testing.assert_close(fast[name], today[name], atol=1e-6, rtol=0)
+    assert len(today_grads) == len(fast_grads)
+    for a, b in zip(today_grads, fast_grads, strict=True):
+        torch.testing.assert_close(b, a, atol=1e-5, rtol=1e-5)
+
+
+def test_uniform_sampling_draws_every_trajectory_alike(tiny_dataset):
+    """LP's own sampling: trajectory_batch_size draws from the whole cache, whatever the frame batch."""
+    policy = make_policy(dataset_meta(tiny_dataset), max_length=64, trajectory_sampling="uniform",
+                         trajectory_batch_size=300)
+    torch.manual_seed(0)
+    draw = policy._draw({"episode_index": torch.tensor([0, 0])})
+    assert len(draw.length) == 300
+    _, counts = torch.unique(draw.targets[:, -1], dim=0, return_counts=True)  # each episode's final pose
+    assert len(counts) == 3 and counts.min() > 70  # ~100 draws each (frames sampling favours the longest)
+    with pytest.raises(ValueError, match="trajectory_sampling"):
+        make_policy(trajectory_sampling="lengths")
 
 
 def test_task_aug_paraphrases_reach_forward(tiny_dataset, monkeypatch):

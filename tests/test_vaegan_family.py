@@ -46,7 +46,7 @@ FEATURES = {
 }
 ACTIONS = {ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,))}
 # A red cup (21) top-left, a blue cup (23) top-right, a yellow bowl (2), three empty rows.
-SCENE = torch.tensor([[21, 0.1, 0.1, 0.3, 0.3], [23, 0.1, 0.7, 0.3, 0.9], [2, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
+SCENE = torch.tensor([[21, 0.1, 0.1, 0.3, 0.3], [23, 0.1, 0.7, 0.3, 0.9], [3, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
                      dtype=torch.float32)
 TINY = {"device": "cpu", "widths": (8, 8, 16, 16), "latent_dim": 8, "motor_hidden": 16, "mdn_components": 3,
         "attention_grid": 8}
@@ -124,9 +124,9 @@ def test_sentence_resolves_to_the_target_class_and_its_box():
     assert target_class_ids(["pick the red cup"], hidden[None]).tolist() == [21]
     mask = target_box_masks(objects, ids, 10, 10)
     assert mask[0, 0, 1:3, 1:3].all() and mask[0].sum() == 4 and mask[1, 0, 1:3, 7:9].all() and mask[1].sum() == 4
-    assert target_class_ids(["pour a little into the bowl"], objects[:1]).tolist() == [2]
+    assert target_class_ids(["pour a little into the bowl"], objects[:1]).tolist() == [3]  # small green round
     with pytest.raises(ValueError, match="cannot find the target of task 'pour a little into the red bowl'"):
-        target_class_ids(["pour a little into the red bowl"], objects[:1])  # no red bowl; 4 in the catalog
+        target_class_ids(["pour a little into the red bowl"], objects[:1])  # no red bowl; 2 in the catalog
 
 
 # ---------------------------------------------------------------------------------------- training

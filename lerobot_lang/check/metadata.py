@@ -3,7 +3,8 @@
 
 Every other family needs what this one reads, so it always runs first. It also names a dataset
 built by an older lerobot-lang (:func:`check_format`: the 2-D ``observation.objects`` of format
-version 1), once, instead of letting that surface later as shape errors.
+version 1) and one whose class ids follow an older object-id map (:func:`check_catalog`), once,
+instead of letting that surface later as shape errors or as attention on the wrong objects.
 """
 
 from __future__ import annotations
@@ -55,8 +56,9 @@ def load(root: Path, out: Collector):
     return info, episodes, stats or {}
 
 
-def check_format(info, out: Collector) -> None:
-    """One error for a dataset of an older lerobot-lang layout (see :data:`lerobot_lang.sidecar.FORMAT_VERSION`)."""
+def check_format(info, out: Collector) -> bool:
+    """One error for a dataset of an older lerobot-lang layout (see :data:`lerobot_lang.sidecar.FORMAT_VERSION`);
+    whether there was one."""
     from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
 
     objects = info.features.get(OBS_OBJECTS)
@@ -66,6 +68,20 @@ def check_format(info, out: Collector) -> None:
                 f"built by an older lerobot-lang ({OBS_OBJECTS} is {stored}): rebuild it with lerobot-lang build "
                 f"(format version {sidecar.FORMAT_VERSION} stores the detections as a 1-D "
                 f"float32{list(OBJECTS_SHAPE)}, which lerobot-edit-dataset can edit)")
+        return True
+    return False
+
+
+def check_catalog(root: Path, out: Collector) -> None:
+    """One error for a dataset whose class ids follow an older object-id map (``catalog_version``)."""
+    from lerobot_lang.language.catalog import catalog_problem
+
+    try:
+        problem = catalog_problem(sidecar.read_build(root))
+    except sidecar.SidecarError:
+        return  # an unreadable build.json is the sidecar check's to report
+    if problem:
+        out.add("metadata", ERROR, rel(root, sidecar.build_path(root)), "catalog_version", problem)
 
 
 def check_stats_cover(info, stats: dict, out: Collector) -> None:

@@ -72,7 +72,8 @@ def _run_checks(root: Path, out: Collector, selected: list[str], videos: bool, p
     info, episodes_meta, stats = meta
     files = load_data_files(root, out)
     out.report.episodes, out.report.frames = len(episodes_meta["episode_index"]), sum(f.table.num_rows for f in files)
-    metadata.check_format(info, out)
+    if not metadata.check_format(info, out):  # an older layout is rebuilt anyway: one line, not two
+        metadata.check_catalog(root, out)
     metadata.check_stats_cover(info, stats, out)
     metadata.check_totals(info, out)
     dataset = Dataset(root, info, episodes_meta, stats, files, progress)

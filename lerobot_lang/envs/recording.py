@@ -2,7 +2,10 @@
 
 ``lerobot-eval`` only returns rewards and successes; LP's metrics need more (balls per bowl, the
 closest object at grasp time, the executed joints, the TCP path). With ``record_dir`` set, each env
-process appends one JSON line per finished episode to ``<record_dir>/episodes-<pid>.jsonl``.
+process appends one JSON line per finished episode to ``<record_dir>/episodes-<pid>.jsonl``. Its
+``commands`` list holds every command the policy was given, with the observation it was first given
+with (``frame``: the number of steps before it; ``text``, ``state``, ``objects``): what a one-shot
+policy's attention is computed from (``lerobot-lang bench``'s attention accuracy).
 
 Only episodes started by an explicit ``reset(seed=...)`` are written: lerobot-eval seeds every
 batch of rollouts, and the unseeded auto-resets that follow a finished episode are discarded by
@@ -45,7 +48,9 @@ class EpisodeRecorder:
         if seed is None:
             return
         self.current = {"seed": int(seed), "task": task, "protocol": protocol, "sentence": sentence, "spec": spec,
-                        "interjections": [], "joints": [], "tcp": [], "successes": [], "infos": []}
+                        "interjections": [], "joints": [], "tcp": [], "successes": [], "infos": [], "commands": []}
+        if observation is not None:
+            self._command(sentence, observation)
         if self.rollouts_left > 0 and observation is not None:
             self.rollout = {"frames": [], "state": [], "objects": [], "sentences": [], "actions": [], "success": []}
             self._observe(observation, sentence)
@@ -58,10 +63,20 @@ class EpisodeRecorder:
         self.current["tcp"].append(np.round(np.asarray(tcp, dtype=float), 5).tolist())
         self.current["successes"].append(bool(info["is_success"]))
         self.current["infos"].append({k: to_jsonable(info[k]) for k in SUMMARY_KEYS})
+        commands = self.current["commands"]
+        if observation is not None and sentence and (not commands or commands[-1]["text"] != sentence):
+            self._command(sentence, observation)
         if self.rollout is not None and action is not None and observation is not None:
             self.rollout["actions"].append(np.asarray(action, dtype=np.float32))
             self.rollout["success"].append(bool(info["is_success"]))
             self._observe(observation, sentence)
+
+    def _command(self, sentence: str, observation: dict) -> None:
+        """A new command, with the observation it is first given with (after ``frame`` steps)."""
+        self.current["commands"].append({
+            "frame": len(self.current["joints"]), "text": sentence,
+            "state": np.round(np.asarray(observation["agent_pos"], dtype=float), 6).tolist(),
+            "objects": np.round(np.asarray(observation["objects"], dtype=float), 6).tolist()})
 
     def _observe(self, observation: dict, sentence: str) -> None:
         self.rollout["frames"].append(np.asarray(observation["pixels"]["top"], dtype=np.uint8))

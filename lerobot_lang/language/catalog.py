@@ -1,9 +1,13 @@
 """LanguagePolicies' object set (seed-systems-facts §1.1, §1.7) and our extra clutter shapes.
 
 LP has 20 bowls (5 colours x 2 sizes x 2 shapes) with detector class ids 1..20 and 3 cups
-(red, green, blue) with class ids 21..23 (cup id + 20). LP only states that square bowls have
-id > 10; the order inside each half is ours: ``id = 1 + 10*shape + 2*colour + size``.
-Class id 0 means "no / unknown detection", as in LP's detection rows.
+(red, green, blue) with class ids 21..23 (cup id + 20). The bowl ids are LP's own
+(``utils/voice.py`` ``map_bowls``, facts §1.1): ``id = 1 + 10*[square] + 5*[large] + colour``, colours
+in the order yellow, red, green, blue, pink; cups 1 red, 2 green, 3 blue. Class id 0 means "no /
+unknown detection", as in LP's detection rows.
+
+:data:`CATALOG_VERSION` names this id map; a dataset records the version it was built with (its
+sidecar's ``build.json``) so that data written with an older map is refused, not misread.
 """
 
 from __future__ import annotations
@@ -29,6 +33,11 @@ RGBA = {
 }
 CLUTTER_COLORS = ("gray", "white", "brown", "black")
 
+CATALOG_VERSION = 2
+"""The class-id map of this module. 1: ``1 + 10*shape + 2*colour + size`` (lerobot-lang before
+2026-12-18, not LP's: 6 of LP's 10 recorded validation targets decode to the wrong colour or size).
+2: LP's ``map_bowls`` / ``map_cups``."""
+
 
 @dataclass(frozen=True)
 class ObjectSpec:
@@ -43,7 +52,7 @@ class ObjectSpec:
     def class_id(self) -> int:
         """LP detector class id (1..20 bowls, 21..23 cups, 0 for anything else)."""
         if self.kind == "bowl":
-            return 1 + 10 * SHAPES.index(self.shape) + 2 * BOWL_COLORS.index(self.color) + SIZES.index(self.size)
+            return 1 + 10 * SHAPES.index(self.shape) + 5 * SIZES.index(self.size) + BOWL_COLORS.index(self.color)
         if self.kind == "cup":
             return 21 + CUP_COLORS.index(self.color)
         return 0
@@ -58,7 +67,8 @@ class ObjectSpec:
 
 
 def all_bowls() -> list[ObjectSpec]:
-    return [ObjectSpec("bowl", c, s, sh) for sh in SHAPES for c in BOWL_COLORS for s in SIZES]
+    """The 20 bowls in class-id order (1..20)."""
+    return [ObjectSpec("bowl", c, s, sh) for sh in SHAPES for s in SIZES for c in BOWL_COLORS]
 
 
 def all_cups() -> list[ObjectSpec]:
@@ -83,3 +93,20 @@ def sample_lp_objects(rng) -> list[ObjectSpec]:
     picked_cups = [cups[i] for i in rng.choice(len(cups), size=n_cups, replace=False)]
     picked_bowls = [bowls[i] for i in rng.choice(len(bowls), size=n_bowls, replace=False)]
     return picked_cups + picked_bowls
+
+
+CATALOG_BUILDERS = ("sim", "languagepolicies")
+"""The builders whose datasets carry catalog class ids (``build.json``'s ``builder``)."""
+
+
+def catalog_problem(build: dict) -> str | None:
+    """Why a dataset's recorded ``catalog_version`` (its ``build.json``, as a dict) cannot be read with
+    this catalog, or None. Datasets of other builders (or without a build.json) carry no catalog ids."""
+    if build.get("builder") not in CATALOG_BUILDERS:
+        return None
+    version = build.get("catalog_version", 1)
+    if version == CATALOG_VERSION:
+        return None
+    return (f"built with lerobot-lang's object-id map version {version}, not LanguagePolicies' map_bowls / map_cups "
+            f"(version {CATALOG_VERSION}): its detection class ids disagree with its task specs; rebuild it with "
+            f"lerobot-lang build")

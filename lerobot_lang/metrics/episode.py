@@ -28,6 +28,9 @@ class InteractionResult:
     ``amount``: "little" / "all" for pours, None for picks. ``features``: the description-feature code
     of the target ("None", "C", "S", "F", "C+S", ...). ``planned`` (T1, >=6) and ``executed`` (T2, >=6):
     joint trajectories in rad for MAE (only the first 6 columns are used); None if not recorded.
+    ``attended``: the policy's attention argmax, when it was given the interaction's (last) command,
+    was the target's detection row; None for a policy without attention or an interaction that got
+    no command of its own (a pick_pour's pour under one combined sentence).
     """
 
     task_id: str
@@ -41,6 +44,7 @@ class InteractionResult:
     balls_in_target: int = 0
     planned: np.ndarray | None = None
     executed: np.ndarray | None = None
+    attended: bool | None = None
 
     def __post_init__(self):
         if self.kind not in KINDS:

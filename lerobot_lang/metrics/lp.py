@@ -60,6 +60,12 @@ def detection_rate(results: list[InteractionResult]) -> float:
     return _mean(r.detected for r in results)
 
 
+def attention_accuracy(results: list[InteractionResult]) -> float:
+    """Att (ours, not LP's): share of the interactions with an ``attended`` value whose attention argmax
+    was the target's detection row. Unlike Dtc it measures the selection alone, not the motion."""
+    return _mean(r.attended for r in results if r.attended is not None)
+
+
 def balls_in_target_rate(results: list[InteractionResult]) -> float:
     """PIn: mean over pours of balls_in_target / balls_dropped.
 

@@ -32,10 +32,8 @@ def replay_policy(policy_path: Path, root: Path, episode_index: int, repo_id: st
     return replay_observations(policy_path, observations, _sentences_per_frame(root, episode_index, len(columns)))
 
 
-def replay_observations(policy_path: Path, observations: dict[str, np.ndarray], sentences: list[str]) -> Replay:
-    """The policy over per-frame observations (``(T, ...)`` arrays keyed as lerobot features; camera
-    frames ``(T, H, W, 3)`` uint8) and the command in force at each frame."""
-    import torch
+def load_policy(policy_path: Path) -> tuple:
+    """(policy, preprocessor, postprocessor) of a checkpoint, on the CPU, as lerobot-eval builds them."""
     from lerobot.configs import PreTrainedConfig
     from lerobot.policies.factory import get_policy_class, make_pre_post_processors
     from lerobot.utils.import_utils import register_third_party_plugins
@@ -44,6 +42,17 @@ def replay_observations(policy_path: Path, observations: dict[str, np.ndarray], 
     config = PreTrainedConfig.from_pretrained(policy_path, cli_overrides=["--device=cpu"])
     policy = get_policy_class(config.type).from_pretrained(policy_path, config=config).eval()
     pre, post = make_pre_post_processors(config, pretrained_path=str(policy_path))
+    return policy, pre, post
+
+
+def replay_observations(policy_path: Path | None, observations: dict[str, np.ndarray], sentences: list[str],
+                        loaded: tuple | None = None) -> Replay:
+    """The policy over per-frame observations (``(T, ...)`` arrays keyed as lerobot features; camera
+    frames ``(T, H, W, 3)`` uint8) and the command in force at each frame; ``loaded`` is a
+    :func:`load_policy` result to reuse (then ``policy_path`` is not read)."""
+    import torch
+
+    policy, pre, post = loaded or load_policy(policy_path)
     policy.reset()
     actions, attention, phase = [], [], []
     with torch.inference_mode():

@@ -38,8 +38,10 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from torch import Tensor
 
 from lerobot_lang.language import ObjectSpec, parse_command
+from lerobot_lang.language.catalog import catalog_problem
 from lerobot_lang.language.sentences import generate_paraphrases, make_spec
-from lerobot_lang.sidecar import EPISODE_UID_FEATURE, EPISODES_FILE, episodes_path, read_episode_entries_or_none
+from lerobot_lang.sidecar import (EPISODE_UID_FEATURE, EPISODES_FILE, episodes_path, read_build,
+                                  read_episode_entries_or_none)
 
 from .constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
 from .processor_minmax import lp_minmax_stats
@@ -60,7 +62,7 @@ class EpisodeDraw:
     phase: Tensor  # (B, T) LP's phase target
     length: Tensor  # (B,) steps after resampling (<= T)
     sentence_ids: Tensor  # (B, T) index into ``sentences`` of each frame's command
-    sentences: list[str]
+    sentences: list[str]  # the batch's distinct sentences
 
     def to(self, device: torch.device | str) -> EpisodeDraw:
         moved = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -133,6 +135,15 @@ class EpisodeCache:
         frames = [0] * len(episodes) if index is None else [
             int(g) - self.first_index.get(e, 0) for e, g in zip(episodes, index.reshape(-1).tolist(), strict=True)]
         rows = torch.tensor([self._row(e, f) for e, f in zip(episodes, frames, strict=True)])
+        return self.draw_rows(rows, paraphrase_prob)
+
+    def draw_uniform(self, n: int, paraphrase_prob: float) -> EpisodeDraw:
+        """``n`` trajectories drawn uniformly from the whole cache (torch's global RNG): LP's own sampling,
+        every episode (or sub-task) equally often, whatever its length."""
+        return self.draw_rows(torch.randint(len(self.length), (n,)), paraphrase_prob)
+
+    def draw_rows(self, rows: Tensor, paraphrase_prob: float) -> EpisodeDraw:
+        """The cache rows ``rows`` (B,) as a batch."""
         steps = torch.arange(self.max_length)
         length = self.length[rows]
         target_class = self.target_class[rows]
@@ -159,15 +170,15 @@ class EpisodeCache:
         return next((row for first, row in reversed(parts) if first <= frame), parts[0][1])
 
     def _sentences(self, rows: list[int], paraphrase_prob: float) -> tuple[Tensor, list[str]]:
+        """Each frame's index into the batch's distinct sentences (encoded once each), and those sentences."""
         ids = torch.zeros(len(rows), self.max_length, dtype=torch.long)
-        sentences: list[str] = []
+        index: dict[str, int] = {}
         for b, row in enumerate(rows):
             for k, (first, sentence) in enumerate(self.segments[row]):
                 if k == 0:
                     sentence = self._maybe_paraphrase(row, sentence, paraphrase_prob)
-                ids[b, first:] = len(sentences)
-                sentences.append(sentence)
-        return ids, sentences
+                ids[b, first:] = index.setdefault(sentence, len(index))
+        return ids, list(index)
 
     def _maybe_paraphrase(self, row: int, sentence: str, prob: float) -> str:
         options = self.paraphrases[row]
@@ -234,6 +245,8 @@ def _numeric(column: pa.ChunkedArray) -> np.ndarray:
 
 
 def _read_sidecar(root: Path) -> dict[int, dict]:
+    if problem := catalog_problem(read_build(root)):
+        raise ValueError(f"{root}: {problem}")
     entries = read_episode_entries_or_none(root)
     if entries is None:
         raise FileNotFoundError(f"{episodes_path(root)} is missing: LanguagePolicies trains on datasets built by "

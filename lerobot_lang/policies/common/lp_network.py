@@ -130,6 +130,28 @@ class MotorPrimitives(nn.Module):
         psi = gaussian_basis(phase, self.centres, self.variance)
         return (weights @ psi.unsqueeze(-1)).squeeze(-1), phase, weights
 
+    def context_terms(self, context: Tensor, dt: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """What :meth:`forward` computes from the context and dt alone, once per rollout instead of per
+        step: both first layers' context columns (with their biases) and the phase bias 1/(500 dt)."""
+        c = context.shape[-1]
+        return (F.linear(context, self.weights[0].weight[:, :c], self.weights[0].bias),
+                F.linear(context, self.phase[0].weight[:, :c], self.phase[0].bias), 1.0 / (PHASE_DT_SCALE * dt))
+
+    def step(self, weight_terms: Tensor, phase_terms: Tensor, phase_bias: Tensor, e: Tensor,
+             e_columns: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`forward` from :meth:`context_terms`; ``e_columns`` is both first layers' GRU-output
+        columns stacked, ``(WEIGHT_UNITS + PHASE_UNITS, H)``."""
+        projected = F.linear(e, e_columns)
+        hidden = F.relu(weight_terms + projected[:, :WEIGHT_UNITS])
+        weights = self.weights[4](F.relu(self.weights[2](hidden))).view(-1, self.state_dim, self.n_basis)
+        phase = hard_sigmoid(self.phase[2](F.relu(phase_terms + projected[:, WEIGHT_UNITS:]))) + phase_bias
+        psi = gaussian_basis(phase, self.centres, self.variance)
+        return (weights @ psi.unsqueeze(-1)).squeeze(-1), phase, weights
+
+    def e_columns(self, context_dim: int) -> Tensor:
+        """Both first layers' columns that multiply the GRU output, stacked (see :meth:`step`)."""
+        return torch.cat([self.weights[0].weight[:, context_dim:], self.phase[0].weight[:, context_dim:]])
+
 
 class LanguagePoliciesModel(nn.Module):
     """LP's network: language, attention, context, duration and the feedback controller."""
@@ -171,6 +193,40 @@ class LanguagePoliciesModel(nn.Module):
             phases.append(phase[:, 0])
             weights.append(w)
         return torch.stack(actions, 1), torch.stack(phases, 1), torch.stack(weights, 1)
+
+    def rollout_active(self, start: Tensor, context: Tensor, dt: Tensor, needed: Tensor) -> tuple[Tensor, Tensor, Tensor]:
+        """:meth:`rollout` computing only the steps a loss reads: element b's first ``needed[b]`` steps.
+
+        The batch is run sorted by ``needed`` (longest first) so that the elements still running at
+        step t are a prefix, sliced from the tensors; the context's share of the controller's first
+        layers is computed once (:meth:`MotorPrimitives.context_terms`). Each element's steps compute
+        what :meth:`rollout` computes (tests: equal losses); steps past ``needed`` are zeros.
+        """
+        order = torch.argsort(needed, descending=True, stable=True)
+        running = [int(n) for n in (needed[order][None, :] > torch.arange(int(needed.max()))[:, None]).sum(1)]
+        per_step = context.dim() == 3
+        terms = self.motor.context_terms(context[order], dt[order])
+        e_columns = self.motor.e_columns(context.shape[-1])
+        h = start.new_zeros(start.shape[0], self.cell.hidden_size)
+        previous, actions, phases, weights = start[order], [], [], []
+        for t, n in enumerate(running):
+            h = self.cell(previous[:n], h[:n])
+            step_terms = [x[:n, t] if per_step else x[:n] for x in terms]
+            previous, phase, w = self.motor.step(*step_terms, h, e_columns)
+            actions.append(previous)
+            phases.append(phase[:, 0])
+            weights.append(w)
+        # Scatter the per-step (n_t, ...) outputs into (B, S, ...) in the input order: one index_copy
+        # (whose backward is one gather) rather than a copy per step.
+        steps = len(running)
+        rows = torch.cat([order[:n] * steps + t for t, n in enumerate(running)])
+        return tuple(_scatter_steps(torch.cat(x), rows, start.shape[0], steps) for x in (actions, phases, weights))
+
+
+def _scatter_steps(flat: Tensor, rows: Tensor, batch: int, steps: int) -> Tensor:
+    """(sum n_t, ...) step outputs -> (batch, steps, ...), row ``b * steps + t`` from ``rows``; zeros elsewhere."""
+    out = flat.new_zeros(batch * steps, *flat.shape[1:]).index_copy(0, rows, flat)
+    return out.view(batch, steps, *flat.shape[1:])
 
 
 def keras_init(module: nn.Module) -> None:

@@ -132,10 +132,17 @@ class LanguageEncoder(nn.Module):
             self.embedding = FrozenEmbedding(table)
             width = table.shape[1]
         self.gru = nn.GRU(width, config.language_units, batch_first=True)
+        self._ids: dict[str, list[int]] = {}  # sentence -> its token ids (training re-encodes the same few)
 
     def token_ids(self, sentences: list[str]) -> Tensor:
         """(N, max_tokens) ids, truncated / padded with 0 (LP pads to 15)."""
-        return token_ids(self.vocabulary, sentences, self.max_tokens)
+        ids = torch.zeros(len(sentences), self.max_tokens, dtype=torch.long)
+        for row, sentence in enumerate(sentences):
+            if sentence not in self._ids:
+                self._ids[sentence] = self.vocabulary.ids(sentence)[: self.max_tokens]
+            tokens = self._ids[sentence]
+            ids[row, : len(tokens)] = torch.tensor(tokens, dtype=torch.long)
+        return ids
 
     def forward(self, ids: Tensor) -> Tensor:
         valid = ids != PAD_ID

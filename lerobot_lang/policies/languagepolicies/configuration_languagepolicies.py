@@ -17,6 +17,8 @@ from lerobot_lang.policies.common.features import missing_detections_message, re
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 from lerobot_lang.policies.common.text_encoding import check_text_encoder
 
+TRAJECTORY_SAMPLING = ("frames", "uniform")
+
 
 @PreTrainedConfig.register_subclass("languagepolicies")
 @dataclass
@@ -117,6 +119,16 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     as its own trajectory with its own sentence, as LP's data is organised, instead of on whole
     episodes. Evaluate such a model with LP's two commands (``--env.subtask_commands=true``)."""
 
+    trajectory_sampling: str = "frames"
+    """Which trajectories a training step trains on. "frames": those of the frames lerobot's sampler
+    drew (each frame stands for its episode, or its sub-task), so a trajectory is drawn in proportion
+    to its length (pick_pour sub-tasks: the picks get about a third of the draws). "uniform": LP's
+    own sampling, every trajectory equally often: ``trajectory_batch_size`` of them drawn uniformly
+    from the whole dataset (torch's RNG, seeded by lerobot-train); the frames then only pace the
+    steps, so a small ``--batch_size`` keeps lerobot's data loading cheap."""
+    trajectory_batch_size: int = 0
+    """Trajectories per training step with ``trajectory_sampling="uniform"`` (0: lerobot's batch size)."""
+
     # Inference.
     mc_samples: int = 250
     """MC-dropout samples per step (LP 250), run as one batch; the action is their mean and their
@@ -153,6 +165,10 @@ class LanguagePoliciesConfig(PreTrainedConfig):
             raise ValueError(f"mc_samples must be >= 1, got {self.mc_samples}")
         if not 0.0 <= self.task_aug_prob <= 1.0:
             raise ValueError(f"task_aug_prob must be in [0, 1], got {self.task_aug_prob}")
+        if self.trajectory_sampling not in TRAJECTORY_SAMPLING:
+            raise ValueError(f"trajectory_sampling must be one of {TRAJECTORY_SAMPLING}, got {self.trajectory_sampling!r}")
+        if self.trajectory_batch_size < 0:
+            raise ValueError(f"trajectory_batch_size must be >= 0, got {self.trajectory_batch_size}")
         if self.max_length < 2:
             raise ValueError(f"max_length must be >= 2, got {self.max_length}")
         if self.n_obs_steps != 1:

@@ -148,9 +148,7 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         if self.episodes is None:
             raise RuntimeError("LanguagePolicies trains on whole episodes: build the policy with dataset_meta "
                                "(lerobot's make_policy passes it)")
-        draw = self.episodes.draw(batch["episode_index"], self.config.task_aug_prob if self.training else 0.0,
-                                  batch.get("index") if self.config.train_on_subtasks else None)
-        losses = self._losses(draw.to(batch["episode_index"].device))
+        losses = self._losses(self._draw(batch).to(batch["episode_index"].device))
         c = self.config
         weights = {"attention": c.attention_loss_weight, "trajectory": c.trajectory_loss_weight,
                    "phase": c.phase_loss_weight, "weight": c.weight_smoothness_loss_weight, "dt": c.dt_loss_weight}
@@ -158,8 +156,22 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
         info = {f"{name}_loss": loss.detach().mean().item() for name, loss in losses.items()}
         return (total if reduction == "none" else total.mean()), info
 
-    def _losses(self, draw: EpisodeDraw) -> dict[str, Tensor]:
-        """Per-sample (B,) attention, trajectory, phase, weight-smoothness and duration losses."""
+    def _draw(self, batch: dict[str, Tensor]) -> EpisodeDraw:
+        """The step's trajectories: those of the batch's frames, or ``trajectory_batch_size`` uniform ones."""
+        paraphrase_prob = self.config.task_aug_prob if self.training else 0.0
+        if self.config.trajectory_sampling == "uniform":
+            n = self.config.trajectory_batch_size or len(batch["episode_index"])
+            return self.episodes.draw_uniform(n, paraphrase_prob)
+        return self.episodes.draw(batch["episode_index"], paraphrase_prob,
+                                  batch.get("index") if self.config.train_on_subtasks else None)
+
+    def _losses(self, draw: EpisodeDraw, reference: bool = False) -> dict[str, Tensor]:
+        """Per-sample (B,) attention, trajectory, phase, weight-smoothness and duration losses.
+
+        The rollout computes each element's steps up to one past its length (what the losses read,
+        :meth:`LanguagePoliciesModel.rollout_active`); ``reference=True`` runs the plain rollout over
+        the batch's longest length instead (same losses; kept for tests and the training benchmark).
+        """
         t_max = self.config.max_length
         steps = min(t_max, int(draw.length.max()) + 1)  # one past the longest: W_{t+1} of its last step
         mask = draw.mask[:, :steps]
@@ -171,7 +183,11 @@ class LanguagePoliciesPolicy(PreTrainedPolicy):
             context, logits = self.model.perceive(language[:, 0], draw.objects[:, 0], draw.start)
             slots = draw.target_slots[:, 0]
         dt = self.model.duration(context)
-        actions, phases, weights = self.model.rollout(draw.start, context, dt, steps)
+        if reference:
+            actions, phases, weights = self.model.rollout(draw.start, context, dt, steps)
+        else:
+            actions, phases, weights = self.model.rollout_active(draw.start, context, dt,
+                                                                 (draw.length + 1).clamp(max=steps))
         dim_weights = actions.new_tensor(self.config.trajectory_dim_weights)
         trajectory = ((draw.targets[:, :steps] - actions) ** 2 * dim_weights).mean(-1)
         smoothness = ((weights[:, 1:] - weights[:, :-1]) ** 2).mean((-1, -2))
