@@ -1,7 +1,8 @@
 # The two newcomer commands (see README): `make demo` and `make test`.
 export MUJOCO_GL ?= egl
 export HF_HUB_OFFLINE ?= 1
-# One torch thread per process: the tests run subprocesses side by side on 2 cores.
+# One torch thread per process: the tests run in two pytest workers (one test file each at a time),
+# some with subprocesses side by side, on 2 cores.
 export OMP_NUM_THREADS ?= 1
 VENV_BIN := .venv/bin
 
@@ -14,7 +15,7 @@ demo: setup
 	@$(VENV_BIN)/lerobot-lang demo --out outputs/demo
 
 test: setup
-	@$(VENV_BIN)/python -m pytest -q tests
+	@$(VENV_BIN)/python -m pytest -q -n 2 --dist loadfile tests
 
 bench: setup
 	@$(VENV_BIN)/python benchmarks/run_all.py

@@ -333,6 +333,21 @@ def test_the_fast_rollout_gives_todays_losses_and_gradients_on_the_same_batch(ti
         torch.testing.assert_close(b, a, atol=1e-5, rtol=1e-5)
 
 
+def test_onehot_object_encoding_feeds_the_attention_one_hot_ids(tiny_dataset):
+    from lerobot_lang.policies.common.lp_network import attention_rows
+
+    rows = attention_rows(SCENE, "onehot")
+    assert rows.shape == (6, 28) and rows[0, 21] == 1 and rows[2, 2] == 1 and rows[3, 0] == 1  # empty row: id 0
+    assert torch.equal(rows[:, 24:], SCENE[:, 1:]) and torch.equal(attention_rows(SCENE, "scalar"), SCENE)
+    policy = make_policy(dataset_meta(tiny_dataset), max_length=64, object_encoding="onehot").train()
+    assert policy.model.attention.w1.in_features == 32 + 28
+    loss, _ = policy.forward({"episode_index": torch.tensor([0, 1])})
+    loss.backward()
+    assert torch.isfinite(loss) and act(policy, observation()).shape == (1, 7)
+    with pytest.raises(ValueError, match="object_encoding"):
+        make_policy(object_encoding="embedding")
+
+
 def test_uniform_sampling_draws_every_trajectory_alike(tiny_dataset):
     """LP's own sampling: trajectory_batch_size draws from the whole cache, whatever the frame batch."""
     policy = make_policy(dataset_meta(tiny_dataset), max_length=64, trajectory_sampling="uniform",

@@ -4,7 +4,8 @@ As shipped (seed-systems-facts §1.2-1.5, §1.11):
 
 * language: word embeddings -> GRU(32), padded and unknown tokens masked (:mod:`.text_encoding`);
 * top-down attention over the detection rows, ``c = sum_k alpha_k f_k``, and the 44-d context
-  ``[c ; l ; start state]``;
+  ``[c ; l ; start state]`` (``object_encoding="onehot"``, ours: the attention reads each row's class
+  id as a one-hot instead of LP's scalar; the context keeps the raw rows);
 * a duration head ``dt`` (with LP's only dropout layer);
 * a feedback controller: GRUCell(32) on the robot state, then per step 7x11 basis weights and a
   phase ``phi``; the action ``W psi(phi)`` over 11 *unnormalised* Gaussians is the next state.
@@ -43,14 +44,38 @@ class LPNetworkConfig:
     n_basis: int = 11
     basis_variance: float = 0.012
     dropout: float = 0.25
+    object_encoding: str = "scalar"
 
     def __post_init__(self):
         check_text_encoder(self.text_encoder, self.glove_path)
+        check_object_encoding(self.object_encoding)
 
     @property
     def context_dim(self) -> int:
         """[attended detection row ; sentence ; start state]: LP's 44-d ``cfeatures``."""
         return OBJECT_ROW_DIM + self.language_units + self.state_dim
+
+
+OBJECT_ENCODINGS = ("scalar", "onehot")
+N_CLASS_IDS = 24  # detector class ids 0 (none) .. 23 (lerobot_lang.language.catalog)
+
+
+def check_object_encoding(object_encoding: str) -> None:
+    if object_encoding not in OBJECT_ENCODINGS:
+        raise ValueError(f"object_encoding must be one of {OBJECT_ENCODINGS}, got {object_encoding!r}")
+
+
+def attention_rows(objects: Tensor, object_encoding: str) -> Tensor:
+    """The detection rows as the attention reads them: LP's raw rows (``scalar``: the class id as one
+    number, as LP), or the class id as a one-hot over :data:`N_CLASS_IDS` beside the box (``onehot``)."""
+    if object_encoding == "scalar":
+        return objects
+    ids = objects[..., 0].round().long().clamp(0, N_CLASS_IDS - 1)
+    return torch.cat([F.one_hot(ids, N_CLASS_IDS).to(objects.dtype), objects[..., 1:]], dim=-1)
+
+
+def attention_row_dim(object_encoding: str) -> int:
+    return OBJECT_ROW_DIM if object_encoding == "scalar" else N_CLASS_IDS + OBJECT_ROW_DIM - 1
 
 
 DT_OFFSET = 0.1  # dmp_dt = hard_sigmoid(.) + 0.1 (facts §1.2 step 4)
@@ -159,7 +184,9 @@ class LanguagePoliciesModel(nn.Module):
     def __init__(self, config: LPNetworkConfig):
         super().__init__()
         self.language = LanguageEncoder(config)
-        self.attention = TopDownAttention(config.language_units, OBJECT_ROW_DIM, config.attention_units)
+        self.object_encoding = config.object_encoding
+        self.attention = TopDownAttention(config.language_units, attention_row_dim(config.object_encoding),
+                                          config.attention_units)
         self.duration = DurationHead(config.context_dim, config.dropout)
         self.cell = nn.GRUCell(config.state_dim, config.controller_units)
         self.motor = MotorPrimitives(config)
@@ -171,7 +198,7 @@ class LanguagePoliciesModel(nn.Module):
 
     def perceive(self, language: Tensor, objects: Tensor, start: Tensor) -> tuple[Tensor, Tensor]:
         """language (..., L), objects (..., N, 5), start (B, D) -> context (..., 44), attention logits (..., N)."""
-        logits = self.attention(language, objects)
+        logits = self.attention(language, attention_rows(objects, self.object_encoding))
         attended = (torch.softmax(logits, dim=-1).unsqueeze(-1) * objects).sum(dim=-2)
         per_step = [1] * (language.dim() - 2)  # (B, D) -> (B, 1, D) for per-step contexts
         start = start.view(start.shape[0], *per_step, start.shape[-1]).expand(*language.shape[:-1], -1)

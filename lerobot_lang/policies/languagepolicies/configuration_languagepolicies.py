@@ -15,6 +15,7 @@ from lerobot.utils.constants import OBS_STATE
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
 from lerobot_lang.policies.common.features import missing_detections_message, resolve_shared_range
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
+from lerobot_lang.policies.common.lp_network import check_object_encoding
 from lerobot_lang.policies.common.text_encoding import check_text_encoder
 
 TRAJECTORY_SAMPLING = ("frames", "uniform")
@@ -83,6 +84,11 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     """Variance of each (unnormalised) Gaussian basis (LP 0.012)."""
     dropout: float = 0.25
     """Dropout of the duration head, also the MC-dropout rate at inference (LP 0.25)."""
+
+    object_encoding: str = "scalar"
+    """How the attention reads a detection row's class id. "scalar": as one number, LP's choice (ids
+    1..23 differ by little, so neighbouring objects are hard to tell apart). "onehot" (ours): a one-hot
+    over the 24 ids beside the box; the context keeps LP's raw rows."""
 
     # Trajectories.
     max_length: int = 256
@@ -161,6 +167,7 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     def __post_init__(self):
         super().__post_init__()
         check_text_encoder(self.text_encoder, self.glove_path)
+        check_object_encoding(self.object_encoding)
         if self.mc_samples < 1:
             raise ValueError(f"mc_samples must be >= 1, got {self.mc_samples}")
         if not 0.0 <= self.task_aug_prob <= 1.0:
