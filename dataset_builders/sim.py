@@ -1,6 +1,9 @@
 """Scripted-expert demos of the lang_tabletop env as a LeRobot dataset (``lerobot-lang build sim``).
 
-Only successful demos are kept. Episode ``i`` draws expert seeds ``expert_seed(seed, i, 0)``,
+Only successful demos are kept. ``cameras`` picks the recorded cameras (``observation.images.<cam>``
+videos); with none the dataset has no image feature at all and nothing is rendered but the rare
+segmentation pass of the detections (``observation.objects``, computed on the ``camera_size`` pixel grid
+either way, so they equal a camera build's). Episode ``i`` draws expert seeds ``expert_seed(seed, i, 0)``,
 ``expert_seed(seed, i, 1)``, ... until the expert succeeds, so an episode depends only on
 ``(seed, i)``: the dataset is the same for any ``workers``. Each shard of ``n`` episodes may spend
 ``ATTEMPTS_PER_EPISODE * n`` expert rollouts before the build gives up. Each episode's expert seed
@@ -26,8 +29,10 @@ from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 
 ATTEMPTS_PER_EPISODE = 5
 CAMERA_SIDE_RANGE = (16, 1024)
+CAMERAS = ("top", "front")  # the env's cameras
 EpisodeSource = Callable[..., EpisodeRecord]
-"""``source(task, seed, camera_size=(h, w), protocol=Protocol) -> EpisodeRecord``, like ``collect_episode``."""
+"""``source(task, seed, camera_size=(h, w), protocol=Protocol, cameras=("top",)) -> EpisodeRecord``, like
+``collect_episode``."""
 
 
 class BuildInputError(InputError):
@@ -72,14 +77,16 @@ def build_sim(
     overwrite: bool = False,
     episode_source: EpisodeSource | None = None,
     repo_id: str | None = None,
+    cameras: Sequence[str] = ("top",),
 ) -> BuildReport:
     """Write ``episodes`` successful expert demos of ``task`` to the LeRobot dataset ``out``.
 
-    ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
+    ``cameras``: the recorded cameras, in order (``()``: none, no image feature). ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
     with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
-    _check_sim_args(task, episodes, seed, workers, camera_size, protocol)
+    _check_sim_args(task, episodes, seed, workers, camera_size, protocol, cameras)
+    cameras = tuple(cameras)
     from dataset_builders.writer import write_sharded  # imports torch: slow
     from lerobot_lang.publish import check_output_dir
     from lerobot_lang.sidecar import read_episode_entries
@@ -87,7 +94,8 @@ def build_sim(
     out = check_output_dir(out, overwrite)
     started = time.monotonic()
     make_records = functools.partial(
-        successful_demos, task=task, seed=seed, camera_size=tuple(camera_size), protocol=protocol, source=episode_source
+        successful_demos, task=task, seed=seed, camera_size=tuple(camera_size), protocol=protocol, source=episode_source,
+        cameras=cameras,
     )
     write_sharded(
         make_records,
@@ -96,7 +104,7 @@ def build_sim(
         workers=workers,
         repo_id=repo_id or f"local/{out.name}",
         fps=CONTROL_HZ,
-        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol),
+        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol, cameras),
         overwrite=overwrite,
         build_info={
             "builder": "sim",
@@ -105,6 +113,7 @@ def build_sim(
             "seed": seed,
             "workers": workers,
             "camera_size": list(camera_size),
+            "cameras": list(cameras),
             "protocol": protocol.to_dict(),
             "protocols": protocol.names,
         },
@@ -133,6 +142,7 @@ def successful_demos(
     camera_size: tuple[int, int],
     protocol: Protocol,
     source: EpisodeSource | None = None,
+    cameras: tuple[str, ...] = ("top",),
 ) -> Iterator[EpisodeRecord]:
     """Yield one successful expert demo per episode index, re-drawing failed ones."""
     source = source or _scripted_expert()
@@ -148,7 +158,7 @@ def successful_demos(
                 )
             attempts += 1
             episode_seed = expert_seed(seed, index, attempt)
-            record = source(task, episode_seed, camera_size=camera_size, protocol=protocol)
+            record = source(task, episode_seed, camera_size=camera_size, protocol=protocol, cameras=cameras)
             if record.success:
                 record.info = {**record.info, "expert_seed": episode_seed, "expert_attempts": attempt + 1}
                 yield record
@@ -156,11 +166,19 @@ def successful_demos(
 
 
 def sim_command(
-    task: str, episodes: int, seed: int, out: Path, workers: int, camera_size: tuple[int, int], protocol: Protocol
+    task: str,
+    episodes: int,
+    seed: int,
+    out: Path,
+    workers: int,
+    camera_size: tuple[int, int],
+    protocol: Protocol,
+    cameras: Sequence[str] = ("top",),
 ) -> str:
     """The ``lerobot-lang build sim`` command line that makes this build."""
     argv = ["lerobot-lang", "build", "sim", "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
     argv += ["--out", str(out), "--workers", str(workers), "--camera-size", "{}x{}".format(*camera_size)]
+    argv += ["--cameras", ",".join(cameras) or "none"]
     for name in protocol.names:
         argv += ["--protocol", name]
     return shlex.join(argv)
@@ -173,7 +191,8 @@ def _scripted_expert() -> EpisodeSource:
 
 
 def _check_sim_args(
-    task: str, episodes: int, seed: int, workers: int, camera_size: Sequence[int], protocol: Protocol
+    task: str, episodes: int, seed: int, workers: int, camera_size: Sequence[int], protocol: Protocol,
+    cameras: Sequence[str],
 ) -> None:
     if task not in TASKS:
         raise BuildInputError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
@@ -186,6 +205,8 @@ def _check_sim_args(
         raise BuildInputError(f"camera_size must be (height, width), even integers in {low}..{high}: {camera_size!r}")
     if not isinstance(protocol, Protocol):
         raise BuildInputError(f"protocol must be a Protocol, got {type(protocol).__name__}")
+    if isinstance(cameras, str) or any(c not in CAMERAS for c in cameras) or len(set(cameras)) != len(cameras):
+        raise BuildInputError(f"cameras must be distinct names from {', '.join(CAMERAS)} (() for none), got {cameras!r}")
 
 
 def _is_int(value) -> bool:

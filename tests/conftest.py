@@ -51,7 +51,8 @@ def hermetic_env(tmp_path, monkeypatch):
 
 
 def fake_episode(
-    task: str, seed: int, camera_size: tuple[int, int] = (16, 16), protocol: Protocol | None = None
+    task: str, seed: int, camera_size: tuple[int, int] = (16, 16), protocol: Protocol | None = None,
+    cameras: Sequence[str] = ("top",),
 ) -> EpisodeRecord:
     """A small random episode shaped like the scripted expert's (deterministic for a seed).
 
@@ -64,8 +65,9 @@ def fake_episode(
         "observation.state": rng.standard_normal((length, 7)).astype(np.float32),
         "action": rng.standard_normal((length, 7)).astype(np.float32),
         "observation.objects": rng.random((length, 30)).astype(np.float32),  # 6 detection rows of 5, flat
-        "observation.images.top": rng.integers(0, 256, (length, *camera_size, 3), dtype=np.uint8),
     }
+    for camera in cameras:
+        frames[f"observation.images.{camera}"] = rng.integers(0, 256, (length, *camera_size, 3), dtype=np.uint8)
     color = ["red", "green", "blue"][seed % 3]
     interjections = []
     if protocol is not None and protocol.interjection:
@@ -89,7 +91,8 @@ def fake_records(indices: Sequence[int], interjection_every: int = 0) -> Iterato
         yield fake_episode("pick", index, protocol=Protocol(interjection=interjection))
 
 
-def slow_fake_episode(task: str, seed: int, camera_size=(16, 16), protocol: Protocol | None = None) -> EpisodeRecord:
+def slow_fake_episode(task: str, seed: int, camera_size=(16, 16), protocol: Protocol | None = None,
+                      cameras: Sequence[str] = ("top",)) -> EpisodeRecord:
     """:func:`fake_episode` that takes half a second, to kill a build mid-way."""
     time.sleep(0.5)
-    return fake_episode(task, seed, camera_size, protocol)
+    return fake_episode(task, seed, camera_size, protocol, cameras)

@@ -104,8 +104,8 @@ def test_build_sim_is_independent_of_worker_count(tmp_path):
     assert read_episode_entries(one.out) == read_episode_entries(two.out)
 
 
-def always_failing_episode(task, seed, camera_size=(16, 16), protocol=None):
-    record = fake_episode(task, seed, camera_size, protocol)
+def always_failing_episode(task, seed, camera_size=(16, 16), protocol=None, cameras=("top",)):
+    record = fake_episode(task, seed, camera_size, protocol, cameras)
     record.success = False
     return record
 

@@ -25,6 +25,14 @@ examples:
   lerobot-lang build sim --task pour --episodes 100 --seed 1 --out data/pour_clutter \\
       --workers 2 --protocol clutter=3 --protocol illumination
   lerobot-lang build sim --task push --episodes 20 --seed 0 --out data/push --camera-size 96x128 --overwrite
+  lerobot-lang build sim --task pick_pour --episodes 20000 --seed 0 --out data/pick_pour_lp --workers 2 \\
+      --cameras none
+
+cameras: --cameras none records no camera at all (LanguagePolicies reads none): the dataset has no
+observation.images.* feature and no videos; observation.state, action, observation.objects, the task
+and its language rows are the same as a camera build's of the same seed (the detections are computed
+on the --camera-size pixel grid either way). It renders nothing but the segmentation pass of the
+detections the geometry cannot settle, and encodes no video: about twice as fast (2-core CPU).
 
 The dataset loads with LeRobotDataset(repo_id, root=OUT, video_backend="pyav") and trains with
 lerobot-train --dataset.repo_id=REPO_ID --dataset.root=OUT --dataset.video_backend=pyav.
@@ -48,7 +56,12 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
         "--workers", type=int, default=1, metavar="K", help="worker processes, one shard of episodes each (default 1)"
     )
     parser.add_argument(
-        "--camera-size", type=parse_camera_size, default=(128, 128), metavar="HxW", help="image size (default 128x128)"
+        "--camera-size", type=parse_camera_size, default=(128, 128), metavar="HxW",
+        help="image size, also the pixel grid of the detection boxes (default 128x128)",
+    )
+    parser.add_argument(
+        "--cameras", type=parse_cameras, default=("top",), metavar="LIST",
+        help="recorded cameras, comma-separated from top,front, or none (default top; see below)",
     )
     parser.add_argument(
         "--protocol", action="append", default=[], metavar="NAME[=VALUE]", help="perturbation protocol (see below)"
@@ -60,6 +73,11 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
     parser.set_defaults(run=run)
 
 
+def parse_cameras(text: str) -> tuple[str, ...]:
+    """``none`` -> ``()``, else the comma-separated camera names (``build_sim`` checks them)."""
+    return () if text.strip().lower() == "none" else tuple(name.strip() for name in text.split(","))
+
+
 def run(args: argparse.Namespace) -> int:
     from dataset_builders.sim import build_sim
 
@@ -69,6 +87,6 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(error) from error
     report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=args.out, workers=args.workers,
                        camera_size=args.camera_size, protocol=protocol, overwrite=args.overwrite,
-                       repo_id=args.repo_id)
+                       repo_id=args.repo_id, cameras=args.cameras)
     print(report.summary())
     return 0

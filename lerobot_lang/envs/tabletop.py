@@ -98,7 +98,7 @@ class LangTabletopEnv(gym.Env):
         obs = self._observation()
         if self.recorder:
             self.recorder.start(seed, self.task, self.protocol.to_dict(), self.task_description, self._spec_record(), obs)
-        return obs, self._info(False)
+        return obs, self._info(False, self._balls())
 
     def _spec_record(self) -> dict:
         """The task spec plus the scene, as the metrics need them."""
@@ -154,13 +154,14 @@ class LangTabletopEnv(gym.Env):
         except PhysicsUnstable as err:
             logger.warning("lang_tabletop: %s; the episode ends and reset() rebuilds the scene", err)
             self.physics_unstable = True
-            return self._last_obs, 0.0, True, False, self._info(False)
+            return self._last_obs, 0.0, True, False, self._info(False, self._balls())
         self.t += 1
         self._fire_events()
-        self._update_latches()
-        success = self._success()
+        balls = self._balls()
+        self._update_latches(balls[0])
+        success = self._success(balls)
         obs = self._observation()
-        info = self._info(success)
+        info = self._info(success, balls)
         if self.recorder:
             self.recorder.step(obs["agent_pos"][:6], self.sim.tcp(), info, action, obs, self.task_description)
         return obs, float(success), bool(success and self.terminate_on_success), False, info
@@ -293,7 +294,11 @@ class LangTabletopEnv(gym.Env):
             return self.task_spec.bowl_index
         return self.task_spec.target_index
 
-    def _update_latches(self) -> None:
+    def _balls(self) -> tuple[np.ndarray, dict[int, int]]:
+        """(per ball: still in a cup, balls per bowl): measured once a step for the latches, success and info."""
+        return self.sim.balls_in_cups(), self.sim.balls_in_bowls()
+
+    def _update_latches(self, in_cups: np.ndarray) -> None:
         s = self.sim
         if self._last_gripper < GRASP_CLOSURE <= s.gripper and self.closest_at_grasp is None:
             self.closest_at_grasp = s.closest_object(exclude=None)
@@ -302,7 +307,7 @@ class LangTabletopEnv(gym.Env):
             self.pick_done = self._picked()
             if self.pick_done and self.subtask_commands:
                 self.task_description = self.phase_sentences[1]
-        out_of_cups = ~s.balls_in_cups()
+        out_of_cups = ~in_cups
         if self.closest_at_drop is None and out_of_cups.any():
             # LP takes the closest object at the first ball drop; we measure it from that first ball
             # (the cup's mouth), as our pour holds the grasp point beside the bowl.
@@ -316,16 +321,16 @@ class LangTabletopEnv(gym.Env):
         return (self.sim.held == k and self.sim.object_pos(k)[2] > 0.05
                 and self.closest_at_grasp == k)
 
-    def _pour_stats(self) -> tuple[int, int]:
-        """(balls dropped out of their cup, balls resting in the target bowl)."""
+    def _pour_stats(self, balls: tuple[np.ndarray, dict[int, int]]) -> tuple[int, int]:
+        """(balls dropped out of their cup, balls resting in the target bowl), from :meth:`_balls`."""
+        in_cups, in_bowls = balls
         bowl = self.task_spec.bowl_index if self.task == "pick_pour" else self.task_spec.target_index
-        dropped = int((~self.sim.balls_in_cups()).sum())
-        return dropped, self.sim.balls_in_bowls().get(bowl, 0)
+        return int((~in_cups).sum()), in_bowls.get(bowl, 0)
 
-    def _poured(self) -> bool:
+    def _poured(self, balls: tuple[np.ndarray, dict[int, int]]) -> bool:
         # LP: > 50 % of the dropped balls in the target bowl, and the closest object at the first drop is it.
         bowl = self.task_spec.bowl_index if self.task == "pick_pour" else self.task_spec.target_index
-        dropped, inside = self._pour_stats()
+        dropped, inside = self._pour_stats(balls)
         return dropped > 0 and inside > 0.5 * dropped and self.closest_at_drop == bowl
 
     def _pushed(self) -> bool:
@@ -334,13 +339,13 @@ class LangTabletopEnv(gym.Env):
         return (moved[0] >= PUSH_SUCCESS_DISTANCE and abs(moved[1]) <= PUSH_MAX_DRIFT * moved[0]
                 and self.sim.object_up(k)[2] > 0.9)
 
-    def _success(self) -> bool:
+    def _success(self, balls: tuple[np.ndarray, dict[int, int]]) -> bool:
         if self.task == "pick":
             return self._picked()
         if self.task == "pour":
-            return self._poured()
+            return self._poured(balls)
         if self.task == "pick_pour":
-            return self.pick_done and self._poured()
+            return self.pick_done and self._poured(balls)
         return self._pushed()
 
     # ------------------------------------------------------------------------------ outputs
@@ -353,13 +358,13 @@ class LangTabletopEnv(gym.Env):
         self._last_obs = obs
         return obs
 
-    def _info(self, success: bool) -> dict:
+    def _info(self, success: bool, balls: tuple[np.ndarray, dict[int, int]]) -> dict:
         s = self.sim
         bowls = np.full(N_DETECTIONS, -1, dtype=np.int64)
-        for k, n in s.balls_in_bowls().items():
+        for k, n in balls[1].items():
             if k < N_DETECTIONS:
                 bowls[k] = n
-        dropped, in_target = (self._pour_stats() if self.task in ("pour", "pick_pour") else (0, 0))
+        dropped, in_target = (self._pour_stats(balls) if self.task in ("pour", "pick_pour") else (0, 0))
         target = self._current_target()
         return {
             "is_success": bool(success),
