@@ -10,6 +10,8 @@ from pathlib import Path
 
 import pytest
 
+from lerobot_lang.checkpoints import SHIPPED_LP
+
 LEROBOT_LANG = Path(sys.executable).parent / "lerobot-lang"
 HEAVY_MODULES = ("torch", "lerobot", "mujoco", "lerobot_lang.envs", "dataset_builders.sim")
 
@@ -62,7 +64,8 @@ def test_viz_refuses_a_folder_that_is_not_a_dataset(tmp_path):
 
 def test_demo_writes_dataset_and_rrd_and_reruns(tmp_path):
     out = tmp_path / "demo"
-    result, _ = run([LEROBOT_LANG, "demo", "--out", out, "--episodes", "2", "--train-steps", "2"], timeout=400)
+    result, _ = run([LEROBOT_LANG, "demo", "--out", out, "--episodes", "2", "--train-steps", "2",
+                     "--shipped-episodes", "1"], timeout=500)
     assert result.returncode == 0, result.stderr[-2000:]
     dataset, rrd = out.resolve() / "dataset", out.resolve() / "local_demo_pick_pour_episode_0.rrd"
     assert (dataset / "meta" / "info.json").is_file() and rrd.is_file()
@@ -72,12 +75,16 @@ def test_demo_writes_dataset_and_rrd_and_reruns(tmp_path):
     assert re.search(r"expert success rate \d+% \(2/\d+ rollouts\)", printed)
     assert "pc_success" in printed and (out / "eval" / "eval_info.json").is_file()
     assert (out / "train" / "checkpoints" / "last" / "pretrained_model" / "config.json").is_file()
+    assert f"shipped   {SHIPPED_LP}\n" in printed and (out / "shipped_eval" / "eval" / "eval_info.json").is_file()
+    assert re.search(r"1 unseen pick_pour scenes \(pick, then pour\): pc_success \d+%", printed)
+    assert re.search(r"rerun     (\S+shipped_lp_rollout-\d+\.rrd|no rollout picked its cup)", printed)
     assert "[libx264" not in result.stderr and "Svt[info]" not in result.stderr and "Map:" not in result.stderr
 
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     assert LeRobotDataset("local/demo_pick_pour", root=dataset, video_backend="pyav").num_episodes == 2
-    again, _ = run([LEROBOT_LANG, "demo", "--out", out, "--episodes", "1", "--task", "pick", "--train-steps", "0"],
+    again, _ = run([LEROBOT_LANG, "demo", "--out", out, "--episodes", "1", "--task", "pick", "--train-steps", "0",
+                    "--shipped-episodes", "0"],
                    timeout=300)
     assert again.returncode == 0, again.stderr[-2000:]
     assert LeRobotDataset("local/demo_pick", root=dataset, video_backend="pyav").num_episodes == 1

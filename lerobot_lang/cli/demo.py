@@ -19,6 +19,11 @@ It writes DIR/dataset (re-running replaces it) and DIR/local_demo_<task>_episode
 pick, pour, pick_pour) trains LanguagePolicies briefly with lerobot-train (DIR/train), evaluates it
 with lerobot-eval in lang_tabletop (DIR/eval) and adds its attention and predictions to the .rrd.
 A few hundred CPU steps only show the loop closing: do not expect successes from them.
+
+Then it evaluates the LanguagePolicies checkpoint shipped with the package (trained for an hour on
+2 CPU cores; lerobot_lang/checkpoints/lp_pick_pour, see its provenance.json) with lerobot-eval on
+unseen pick_pour scenes, given as LP's two commands (DIR/shipped_eval), prints its success rate and
+writes the .rrd of one of its successful rollouts (--shipped-episodes 0 skips this).
 """
 
 
@@ -39,11 +44,13 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--train-steps", type=int, default=300, metavar="N",
                         help="LanguagePolicies training steps (default 300, about 1-2 min on CPU; 0 skips training)")
     parser.add_argument("--eval-episodes", type=int, default=2, metavar="N", help="lerobot-eval episodes (default 2)")
+    parser.add_argument("--shipped-episodes", type=int, default=10, metavar="N",
+                        help="unseen pick_pour scenes to evaluate the shipped checkpoint on (default 10; 0 skips)")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    require_at_least(args, episodes=1, seed=0, train_steps=0, eval_episodes=1)
+    require_at_least(args, episodes=1, seed=0, train_steps=0, eval_episodes=1, shipped_episodes=0)
     out = args.out.expanduser().resolve()
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out} exists and is not a directory")
@@ -67,13 +74,14 @@ def run(args: argparse.Namespace) -> int:
   eval      {out / 'eval' / 'eval_info.json'}
             lerobot-eval in lang_tabletop: pc_success {success:.0f}% over {args.eval_episodes} episodes"""
     rrd = record_episode(report.out, 0, out_dir=out, repo_id=repo_id, **extra).resolve()
+    shipped_lines = shipped_checkpoint_lines(out, args.shipped_episodes) if args.shipped_episodes else ""
     print(f"""
 demo finished:
   dataset   {report.out}
             {report.episodes} {report.task!r} episodes, {report.frames} frames, built in {report.seconds:.0f}s
             expert success rate {report.success_rate:.0%} ({report.episodes}/{report.attempts} rollouts)
   rerun     {rrd}
-            episode 0: camera with detection boxes, language, state and action{" and the policy's attention, predictions and phase" if extra else ""}{policy_lines}
+            episode 0: camera with detection boxes, language, state and action{" and the policy's attention, predictions and phase" if extra else ""}{policy_lines}{shipped_lines}
 
 open them:
   rerun {rrd}
@@ -116,3 +124,57 @@ def eval_arguments(checkpoint: Path, task: str, out: Path, episodes: int) -> lis
     """The demo's lerobot-eval flags: the trained checkpoint in lang_tabletop."""
     return [f"--policy.path={checkpoint}", "--policy.device=cpu", "--env.type=lang_tabletop", f"--env.task={task}",
             f"--eval.n_episodes={episodes}", "--eval.batch_size=1", f"--output_dir={out / 'eval'}"]
+
+
+def shipped_checkpoint_lines(out: Path, episodes: int) -> str:
+    """Evaluate the shipped LP checkpoint (lerobot-eval, LP's two commands) and write one success's .rrd."""
+    from lerobot_lang.checkpoints import SHIPPED_LP, shipped_metrics
+    from lerobot_lang.viz.rollout_rrd import rollout_to_rrd
+
+    success, rollouts = eval_shipped(SHIPPED_LP, out / "shipped_eval", episodes)
+    chosen = next(((path, "succeeded") for path, outcome in rollouts if outcome == "success"),
+                  next(((path, "picked the cup; the pour missed") for path, outcome in rollouts if outcome == "pick"),
+                       None))
+    rrd = rollout_to_rrd(chosen[0], out / f"shipped_lp_{chosen[0].stem}.rrd", SHIPPED_LP).resolve() if chosen else None
+    recorded = shipped_metrics()
+    return f"""
+  shipped   {SHIPPED_LP}
+            LanguagePolicies trained for {recorded['training']} ({recorded['data']}); its recorded bench:
+            {recorded['summary']}
+  eval      {out / 'shipped_eval' / 'eval' / 'eval_info.json'}
+            lerobot-eval, {episodes} unseen pick_pour scenes (pick, then pour): pc_success {success:.0f}%
+  rerun     {f"{rrd}" if rrd else 'no rollout picked its cup among these scenes: no .rrd written'}
+            {f"a rollout that {chosen[1]}" if rrd else ""}"""
+
+
+def eval_shipped(checkpoint: Path, out: Path, episodes: int) -> tuple[float, list[tuple[Path, str]]]:
+    """lerobot-eval of ``checkpoint`` on ``episodes`` pick_pour scenes, each rollout saved: (pc_success,
+    [(rollout .npz, "success" | "pick" | "fail")])."""
+    import json
+    import shutil
+    import subprocess
+
+    import numpy as np
+
+    shutil.rmtree(out, ignore_errors=True)
+    out.mkdir(parents=True)
+    argv = [*eval_arguments(checkpoint, "pick_pour", out, episodes), "--env.subtask_commands=true",
+            "--policy.restart_on_new_command=true", f"--env.record_dir={out / 'records'}",
+            f"--env.record_rollouts={episodes}", f"--seed={SHIPPED_EVAL_SEED}"]
+    print(f"[demo] lerobot-eval of the shipped checkpoint on {episodes} scenes ...", flush=True)
+    result = subprocess.run([str(Path(sys.executable).parent / "lerobot-eval"), *argv], capture_output=True, text=True)
+    log = out / "lerobot-eval.log"
+    log.write_text(result.stdout + result.stderr)
+    if result.returncode != 0:
+        raise SubprocessFailed("lerobot-eval", result.returncode, log, last_error_line(result.stderr))
+    from lerobot_lang.envs.recording import read_episodes
+
+    picked = {ep["seed"] for ep in read_episodes(out / "records") if any(i["pick_done"] for i in ep["infos"])}
+    rollouts = []
+    for path in sorted((out / "records" / "rollouts").glob("rollout-*.npz")):
+        seed = int(path.stem.removeprefix("rollout-"))
+        rollouts.append((path, "success" if np.load(path)["success"].any() else "pick" if seed in picked else "fail"))
+    return json.loads((out / "eval" / "eval_info.json").read_text())["overall"]["pc_success"], rollouts
+
+
+SHIPPED_EVAL_SEED = 200_000  # unseen scenes: apart from the builders' hashed seeds and the bench's 100,000
