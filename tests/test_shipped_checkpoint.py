@@ -1,18 +1,17 @@
-"""The LanguagePolicies checkpoint shipped in the package loads offline, acts, and runs under lerobot-eval."""
+"""The LanguagePolicies checkpoint shipped in the package loads offline and acts.
+
+Unmodified ``lerobot-eval --policy.path=<it>`` runs it offline in ``tests/test_cli_demo.py`` (``make demo``
+evaluates it there with lerobot-eval and writes the .rrd of one of its rollouts)."""
 
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 from safetensors import safe_open
 
 from lerobot_lang.checkpoints import SHIPPED_LP, shipped_metrics
 
-BIN = Path(sys.executable).parent
 PROVENANCE_KEYS = {"command", "data", "date", "machine", "training", "metrics", "summary"}
 
 
@@ -48,14 +47,3 @@ def test_it_loads_and_acts_in_lang_tabletop():
             obs, *_ = env.step(np.clip(action, JOINT_LIMITS[:, 0], JOINT_LIMITS[:, 1]))
     assert policy.last_attention.shape == (1, 6)
     env.close()
-
-
-def test_lerobot_eval_runs_it_offline(tmp_path):
-    result = subprocess.run([str(BIN / "lerobot-eval"), f"--policy.path={SHIPPED_LP}", "--policy.device=cpu",
-                             "--policy.mc_samples=8", "--env.type=lang_tabletop", "--env.task=pick_pour",
-                             "--env.subtask_commands=true", "--env.episode_length=15", "--eval.n_episodes=1",
-                             "--eval.batch_size=1", f"--output_dir={tmp_path / 'eval'}"],
-                            capture_output=True, text=True, timeout=600, env={**__import__("os").environ,
-                                                                               "HF_HUB_OFFLINE": "1"})
-    assert result.returncode == 0, result.stderr[-3000:]
-    assert "pc_success" in (tmp_path / "eval" / "eval_info.json").read_text()
