@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dataset_builders import IMAGE_STORAGES
 from lerobot_lang.envs.episode import EpisodeRecord
 from lerobot_lang.errors import Failure, InputError
 from lerobot_lang.language.catalog import CATALOG_VERSION
@@ -78,14 +79,18 @@ def build_sim(
     episode_source: EpisodeSource | None = None,
     repo_id: str | None = None,
     cameras: Sequence[str] = ("top",),
+    image_storage: str = "video",
 ) -> BuildReport:
     """Write ``episodes`` successful expert demos of ``task`` to the LeRobot dataset ``out``.
 
-    ``cameras``: the recorded cameras, in order (``()``: none, no image feature). ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
+    ``cameras``: the recorded cameras, in order (``()``: none, no image feature); ``image_storage``
+    (:data:`dataset_builders.IMAGE_STORAGES`): their frames as videos or as lerobot's PNG images. ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
     with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
     _check_sim_args(task, episodes, seed, workers, camera_size, protocol, cameras)
+    if image_storage not in IMAGE_STORAGES:
+        raise BuildInputError(f"image_storage must be one of {', '.join(IMAGE_STORAGES)}, got {image_storage!r}")
     cameras = tuple(cameras)
     from dataset_builders.writer import write_sharded  # imports torch: slow
     from lerobot_lang.publish import check_output_dir
@@ -104,8 +109,9 @@ def build_sim(
         workers=workers,
         repo_id=repo_id or f"local/{out.name}",
         fps=CONTROL_HZ,
-        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol, cameras),
+        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol, cameras, image_storage),
         overwrite=overwrite,
+        image_storage=image_storage,
         build_info={
             "builder": "sim",
             "catalog_version": CATALOG_VERSION,
@@ -114,6 +120,7 @@ def build_sim(
             "workers": workers,
             "camera_size": list(camera_size),
             "cameras": list(cameras),
+            "image_storage": image_storage,
             "protocol": protocol.to_dict(),
             "protocols": protocol.names,
         },
@@ -174,11 +181,14 @@ def sim_command(
     camera_size: tuple[int, int],
     protocol: Protocol,
     cameras: Sequence[str] = ("top",),
+    image_storage: str = "video",
 ) -> str:
     """The ``lerobot-lang build sim`` command line that makes this build."""
     argv = ["lerobot-lang", "build", "sim", "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
     argv += ["--out", str(out), "--workers", str(workers), "--camera-size", "{}x{}".format(*camera_size)]
     argv += ["--cameras", ",".join(cameras) or "none"]
+    if image_storage != "video":
+        argv += ["--image-storage", image_storage]
     for name in protocol.names:
         argv += ["--protocol", name]
     return shlex.join(argv)

@@ -74,6 +74,7 @@ from lerobot.datasets.io_utils import load_info, write_table_one_row_group_per_e
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from tqdm import tqdm
 
+from dataset_builders import IMAGE_STORAGES
 from lerobot_lang import sidecar
 from lerobot_lang.envs.episode import EpisodeRecord
 from lerobot_lang.policies.common.constants import (
@@ -104,6 +105,7 @@ class _WriteOptions:
     features: dict | None
     robot_type: str
     video_codec: str | None
+    image_storage: str = "video"
 
 
 @dataclass
@@ -119,15 +121,19 @@ class RecordWithFiles(EpisodeRecord):
 # ---------------------------------------------------------------- public API
 
 
-def features_from_record(record: EpisodeRecord) -> dict:
-    """lerobot feature specs for the frame arrays of ``record`` (images become videos)."""
+def features_from_record(record: EpisodeRecord, image_storage: str = "video") -> dict:
+    """lerobot feature specs for the frame arrays of ``record``: images become ``video`` features, or
+    lerobot's ``image`` features (PNGs in the parquet) with ``image_storage="png"``."""
+    if image_storage not in IMAGE_STORAGES:
+        raise ValueError(f"image_storage must be one of {IMAGE_STORAGES}, got {image_storage!r}")
+    image_dtype = "video" if image_storage == "video" else "image"
     features = {}
     for key, array in record.frames.items():
         shape = tuple(int(n) for n in array.shape[1:])
         if key == OBS_OBJECTS and (problem := objects_shape_problem(shape)):
             raise ValueError(problem)
         if key.startswith(IMAGE_PREFIX):
-            features[key] = {"dtype": "video", "shape": shape, "names": ["height", "width", "channels"]}
+            features[key] = {"dtype": image_dtype, "shape": shape, "names": ["height", "width", "channels"]}
         else:
             features[key] = {"dtype": str(array.dtype), "shape": shape, "names": _default_names(key, shape)}
     return features
@@ -151,15 +157,17 @@ def write_dataset(
     overwrite: bool = False,
     video_codec: str | None = None,
     build_info: dict | None = None,
+    image_storage: str = "video",
 ) -> Path:
     """Write ``records`` (in order: episode i = i-th record) as one LeRobot dataset at ``out``.
 
     ``features`` defaults to :func:`features_from_record` of the first record; ``video_codec`` to
     :func:`default_video_codec`. ``build_info`` is merged into the sidecar's build record.
+    ``image_storage`` (:data:`dataset_builders.IMAGE_STORAGES`) applies to features made from the records.
     Returns the resolved ``out``.
     """
     out = prepare_output(out, overwrite)
-    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
+    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
     with _quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
         entries = _write_frames(records, dataset, options)
@@ -182,6 +190,7 @@ def write_sharded(
     overwrite: bool = False,
     video_codec: str | None = None,
     build_info: dict | None = None,
+    image_storage: str = "video",
 ) -> Path:
     """Like :func:`write_dataset`, with ``workers`` processes each writing a contiguous shard.
 
@@ -206,9 +215,10 @@ def write_sharded(
             overwrite=overwrite,
             video_codec=video_codec,
             build_info=build_info,
+            image_storage=image_storage,
         )
     out = prepare_output(out, overwrite)
-    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec)
+    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
     with _quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
         shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
@@ -288,7 +298,7 @@ def _write_frames(
     first = next(records, None)
     if first is None:
         raise ValueError(f"no episodes to write into {root}")
-    features = options.features or features_from_record(first)
+    features = options.features or features_from_record(first, options.image_storage)
     if sidecar.EPISODE_UID_FEATURE in features:
         raise ValueError(f"{sidecar.EPISODE_UID_FEATURE!r} is the writer's own column; records may not have it")
     dataset = LeRobotDataset.create(
@@ -297,7 +307,7 @@ def _write_frames(
         features={**features, sidecar.EPISODE_UID_FEATURE: dict(sidecar.EPISODE_UID_SPEC)},
         root=root,
         robot_type=options.robot_type,
-        use_videos=True,
+        use_videos=any(spec["dtype"] == "video" for spec in features.values()),
         video_backend="pyav",
         rgb_encoder=RGBEncoderConfig(vcodec=options.video_codec or default_video_codec(features)),
         streaming_encoding=True,
@@ -333,7 +343,7 @@ def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
         raise ValueError(f"{where}: frame keys != features: missing {sorted(missing)}, extra {sorted(extra)}")
     for key, spec in features.items():
         array = record.frames[key]
-        dtype = "uint8" if spec["dtype"] == "video" else spec["dtype"]
+        dtype = "uint8" if spec["dtype"] in ("video", "image") else spec["dtype"]
         if array.shape != (record.length, *spec["shape"]) or str(array.dtype) != dtype:
             raise ValueError(
                 f"{where}: {key} is {array.dtype}{list(array.shape)}, expected {dtype}{[record.length, *spec['shape']]}"

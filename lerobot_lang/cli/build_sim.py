@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from dataset_builders import IMAGE_STORAGES
 from lerobot_lang.cli.parsing import parse_camera_size
 from lerobot_lang.errors import InputError
 from lerobot_lang.tasks import TASKS, parse_protocols
@@ -33,6 +34,12 @@ observation.images.* feature and no videos; observation.state, action, observati
 and its language rows are the same as a camera build's of the same seed (the detections are computed
 on the --camera-size pixel grid either way). It renders nothing but the segmentation pass of the
 detections the geometry cannot settle, and encodes no video: about twice as fast (2-core CPU).
+
+image storage: --image-storage png stores each camera frame as lerobot's own `image` feature (a
+lossless PNG in the data parquet) instead of a video: the dataset is larger on disk, but a random
+training sample decodes in a fraction of a millisecond instead of the ~6 ms of an AV1 seek, so image
+policies are not starved by the decoder. lerobot's tools read both; `lerobot-edit-dataset
+--operation.type convert_image_to_video` turns a PNG build into a video one later.
 
 The dataset loads with LeRobotDataset(repo_id, root=OUT, video_backend="pyav") and trains with
 lerobot-train --dataset.repo_id=REPO_ID --dataset.root=OUT --dataset.video_backend=pyav.
@@ -64,6 +71,11 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
         help="recorded cameras, comma-separated from top,front, or none (default top; see below)",
     )
     parser.add_argument(
+        "--image-storage", choices=IMAGE_STORAGES, default="video",
+        help="camera frames as video files (default; small) or as lerobot's PNG image feature (lossless, "
+        "decodes several times faster for image-policy training; see below)",
+    )
+    parser.add_argument(
         "--protocol", action="append", default=[], metavar="NAME[=VALUE]", help="perturbation protocol (see below)"
     )
     parser.add_argument(
@@ -87,6 +99,6 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(error) from error
     report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=args.out, workers=args.workers,
                        camera_size=args.camera_size, protocol=protocol, overwrite=args.overwrite,
-                       repo_id=args.repo_id, cameras=args.cameras)
+                       repo_id=args.repo_id, cameras=args.cameras, image_storage=args.image_storage)
     print(report.summary())
     return 0
