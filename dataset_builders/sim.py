@@ -31,6 +31,7 @@ from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 ATTEMPTS_PER_EPISODE = 5
 CAMERA_SIDE_RANGE = (16, 1024)
 CAMERAS = ("top", "front")  # the env's cameras
+MAX_EXPERT_NOISE = 0.2  # rad: DART noise beyond this makes the scripted expert fail most picks
 EpisodeSource = Callable[..., EpisodeRecord]
 """``source(task, seed, camera_size=(h, w), protocol=Protocol, cameras=("top",)) -> EpisodeRecord``, like
 ``collect_episode``."""
@@ -80,15 +81,21 @@ def build_sim(
     repo_id: str | None = None,
     cameras: Sequence[str] = ("top",),
     image_storage: str = "video",
+    expert_noise: float = 0.0,
 ) -> BuildReport:
     """Write ``episodes`` successful expert demos of ``task`` to the LeRobot dataset ``out``.
 
     ``cameras``: the recorded cameras, in order (``()``: none, no image feature); ``image_storage``
-    (:data:`dataset_builders.IMAGE_STORAGES`): their frames as videos or as lerobot's PNG images. ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
+    (:data:`dataset_builders.IMAGE_STORAGES`): their frames as videos or as lerobot's PNG images.
+    ``expert_noise`` (rad, 0..``MAX_EXPERT_NOISE``): DART demos, the env executes the expert's actions
+    with that much Gaussian noise on each arm joint and the labels stay the expert's clean actions
+    (:func:`lerobot_lang.envs.rollout.collect_episode`). ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
     with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
     _check_sim_args(task, episodes, seed, workers, camera_size, protocol, cameras)
+    if not isinstance(expert_noise, int | float) or not 0 <= expert_noise <= MAX_EXPERT_NOISE:
+        raise BuildInputError(f"expert_noise must be a number of radians in 0..{MAX_EXPERT_NOISE}, got {expert_noise!r}")
     if image_storage not in IMAGE_STORAGES:
         raise BuildInputError(f"image_storage must be one of {', '.join(IMAGE_STORAGES)}, got {image_storage!r}")
     cameras = tuple(cameras)
@@ -100,7 +107,7 @@ def build_sim(
     started = time.monotonic()
     make_records = functools.partial(
         successful_demos, task=task, seed=seed, camera_size=tuple(camera_size), protocol=protocol, source=episode_source,
-        cameras=cameras,
+        cameras=cameras, expert_noise=float(expert_noise),
     )
     write_sharded(
         make_records,
@@ -109,7 +116,8 @@ def build_sim(
         workers=workers,
         repo_id=repo_id or f"local/{out.name}",
         fps=CONTROL_HZ,
-        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol, cameras, image_storage),
+        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol, cameras, image_storage,
+                                  expert_noise),
         overwrite=overwrite,
         image_storage=image_storage,
         build_info={
@@ -121,6 +129,7 @@ def build_sim(
             "camera_size": list(camera_size),
             "cameras": list(cameras),
             "image_storage": image_storage,
+            "expert_noise": float(expert_noise),
             "protocol": protocol.to_dict(),
             "protocols": protocol.names,
         },
@@ -150,9 +159,11 @@ def successful_demos(
     protocol: Protocol,
     source: EpisodeSource | None = None,
     cameras: tuple[str, ...] = ("top",),
+    expert_noise: float = 0.0,
 ) -> Iterator[EpisodeRecord]:
     """Yield one successful expert demo per episode index, re-drawing failed ones."""
     source = source or _scripted_expert()
+    noise = {"expert_noise": expert_noise} if expert_noise > 0 else {}  # DART; a clean source needs no such argument
     budget = ATTEMPTS_PER_EPISODE * len(indices)
     attempts = 0
     for index in indices:
@@ -165,7 +176,7 @@ def successful_demos(
                 )
             attempts += 1
             episode_seed = expert_seed(seed, index, attempt)
-            record = source(task, episode_seed, camera_size=camera_size, protocol=protocol, cameras=cameras)
+            record = source(task, episode_seed, camera_size=camera_size, protocol=protocol, cameras=cameras, **noise)
             if record.success:
                 record.info = {**record.info, "expert_seed": episode_seed, "expert_attempts": attempt + 1}
                 yield record
@@ -182,6 +193,7 @@ def sim_command(
     protocol: Protocol,
     cameras: Sequence[str] = ("top",),
     image_storage: str = "video",
+    expert_noise: float = 0.0,
 ) -> str:
     """The ``lerobot-lang build sim`` command line that makes this build."""
     argv = ["lerobot-lang", "build", "sim", "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
@@ -189,6 +201,8 @@ def sim_command(
     argv += ["--cameras", ",".join(cameras) or "none"]
     if image_storage != "video":
         argv += ["--image-storage", image_storage]
+    if expert_noise > 0:
+        argv += ["--expert-noise", f"{expert_noise:g}"]
     for name in protocol.names:
         argv += ["--protocol", name]
     return shlex.join(argv)

@@ -132,6 +132,7 @@ columns (`language_persistent`: the task and its paraphrases as `task_aug` rows,
 - **Source:** {source}
 - **Task:** {build.get("task", "see meta/tasks.parquet")}; robot `{build.get("robot_type", "unknown")}`, {build.get("fps", "?")} fps
 - **Protocols:** {protocols}
+- **Expert noise (DART):** {f"{build['expert_noise']:g} rad per arm joint (executed; the labels are the expert's clean corrections)" if build.get("expert_noise") else "none"}
 - **Build command:** `{command}`
 - **Versions:** {versions}
 - **Checked:** `lerobot-lang check` passed ({report.episodes} episodes, {report.frames} frames; checks: {", ".join(report.checks_run)})

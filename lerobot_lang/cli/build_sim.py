@@ -35,6 +35,16 @@ and its language rows are the same as a camera build's of the same seed (the det
 on the --camera-size pixel grid either way). It renders nothing but the segmentation pass of the
 detections the geometry cannot settle, and encodes no video: about twice as fast (2-core CPU).
 
+DART: --expert-noise SIGMA records the states a slightly wrong policy would visit, each labelled with
+the expert's correction (Laskey et al. 2017, "DART: noise injection for robust imitation learning"):
+the env executes the expert's action plus Gaussian noise (SIGMA rad per arm joint; the gripper stays
+clean), the frame's action is the expert's clean target from the state the noise led to, and the
+expert replans its phase from the measured joints when they drift over 0.2 rad during a free-space
+move. The noise level is recorded in build.json (expert_noise) and the dataset card; the expert's
+success rate is printed as usual (only successful demos are kept; failed rollouts are re-drawn).
+Expert success on 10 pick scenes (measured): 10/10 at 0.02 rad, 7/10 at 0.03, 5/10 at 0.05 (the
+noisy arm bumps the cup), 0/10 at 0.1.
+
 image storage: --image-storage png stores each camera frame as lerobot's own `image` feature (a
 lossless PNG in the data parquet) instead of a video: the dataset is larger on disk, but a random
 training sample decodes in a fraction of a millisecond instead of the ~6 ms of an AV1 seek, so image
@@ -76,6 +86,11 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
         "decodes several times faster for image-policy training; see below)",
     )
     parser.add_argument(
+        "--expert-noise", type=float, default=0.0, metavar="SIGMA",
+        help="DART demos: the expert's executed actions get N(0, SIGMA^2) rad of noise per arm joint, while "
+        "the recorded actions stay its clean corrective ones (default 0: plain demos; see below)",
+    )
+    parser.add_argument(
         "--protocol", action="append", default=[], metavar="NAME[=VALUE]", help="perturbation protocol (see below)"
     )
     parser.add_argument(
@@ -99,6 +114,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError(error) from error
     report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=args.out, workers=args.workers,
                        camera_size=args.camera_size, protocol=protocol, overwrite=args.overwrite,
-                       repo_id=args.repo_id, cameras=args.cameras, image_storage=args.image_storage)
+                       repo_id=args.repo_id, cameras=args.cameras, image_storage=args.image_storage,
+                       expert_noise=args.expert_noise)
     print(report.summary())
     return 0

@@ -279,17 +279,28 @@ def plan_push(q: np.ndarray, gripper: float, obj_xy: np.ndarray, obj_radius: flo
 
 
 REPLAN_DISTANCE = 0.03  # m the target may drift from where the plan expected it before we replan
+# DART (Laskey et al. 2017): how far (rad, any arm joint) the measured joints may be from the last
+# planned target before the expert replans its phase from the measured state. Above the PD servo's own
+# tracking lag (at most 0.056 rad in a clean pick, measured) and 4 sigma of the noise levels that keep
+# the expert useful (0.02-0.05 rad), so neither lag nor a single noisy step trips it: with 0.12 rad,
+# 0.05 rad of noise made it replan up to 47 times an episode and finish 2 of 10 picks, against 5 of 10.
+DRIFT_REPLAN_TOLERANCE = 0.2
+DRIFT_PRIMITIVES = ("approach", "move")  # free-space moves; replanning a grasp or a pour midway would undo it
 
 
 class ExpertController:
     """Closed-loop scripted expert for a ``LangTabletopEnv``: plans per phase, replans on surprises.
 
     It replans when the current target moved (disturbance), when the cup left the gripper (knock:
-    it picks the cup again, then pours), and when the command changed (interjection).
+    it picks the cup again, then pours), and when the command changed (interjection). With
+    ``replan_on_drift`` (DART demos, whose executed actions are noisy) it also replans its phase from
+    the measured joints when they are over ``DRIFT_REPLAN_TOLERANCE`` from its last target during a
+    free-space move; below that, its next target along the plan is already the correction.
     """
 
-    def __init__(self, env):
+    def __init__(self, env, replan_on_drift: bool = False):
         self.env = env
+        self.replan_on_drift = replan_on_drift
         phases = {"pick": ["pick"], "pour": ["pour"], "pick_pour": ["pick", "pour"], "push": ["push"]}[env.task]
         self.todo = phases[1:]
         self.replans = 0
@@ -335,7 +346,13 @@ class ExpertController:
         # Only a target that moves before contact is a disturbance; a push moves its target on purpose.
         if moved and self.primitive in ("approach", "open", "close", "move"):
             return self.current
+        if self.replan_on_drift and self.primitive in DRIFT_PRIMITIVES and self.drift() > DRIFT_REPLAN_TOLERANCE:
+            return self.current
         return None
+
+    def drift(self) -> float:
+        """Largest gap (rad) between the measured arm joints and the expert's last target."""
+        return float(np.abs(self.env.sim.state()[:6] - self.q).max())
 
     def _continue_pour(self) -> None:
         """Closed-loop pour: roll back after the roll; if no ball fell at all, pour again a bit further."""

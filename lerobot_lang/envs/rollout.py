@@ -14,8 +14,14 @@ N_PARAPHRASES = 5
 
 
 def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Protocol | None = None,
-                    cameras=("top",)) -> EpisodeRecord:
-    """Run the expert on the scene of ``seed``; deterministic for a seed. ``record.success`` says if it worked."""
+                    cameras=("top",), expert_noise: float = 0.0) -> EpisodeRecord:
+    """Run the expert on the scene of ``seed``; deterministic for a seed. ``record.success`` says if it worked.
+
+    ``expert_noise`` > 0 makes it a DART demo (Laskey et al. 2017): the env executes the expert's
+    action plus N(0, expert_noise²) rad on each arm joint (the gripper is left clean), and the frame's
+    ``action`` label is the expert's clean action at the state the noise led to (the expert replans
+    from the measured joints when they drift too far, ``ExpertController(replan_on_drift=True)``).
+    """
     env = LangTabletopEnv(task, camera_size=camera_size, cameras=cameras, protocol=protocol, terminate_on_success=False)
     try:
         obs, info = env.reset(seed=seed)
@@ -23,13 +29,14 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
         frames = {"observation.state": [], "action": [], "observation.objects": []}
         frames.update({f"observation.images.{c}": [] for c in cameras})
         phases: list[str] = []
+        noise = np.random.default_rng([seed, 11])
         try:
-            expert = ExpertController(env)
+            expert = ExpertController(env, replan_on_drift=expert_noise > 0)
             while not expert.done and len(phases) < MAX_EPISODE_STEPS[task]:
                 action, phase, _ = expert.act()
                 _append_frame(frames, obs, action, cameras)
                 phases.append(phase)
-                obs, _, terminated, _, info = env.step(action)
+                obs, _, terminated, _, info = env.step(dart_action(action, expert_noise, noise))
                 if terminated:
                     break
             failure = None
@@ -46,11 +53,21 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
             interjections=[Interjection(frame=t, text=text) for t, text, _ in env.interjections],
             success=failure is None and bool(info["is_success"]) and len(phases) > 0,
             info={k: to_jsonable(v) for k, v in info.items()} | {
-                "replans": getattr(locals().get("expert"), "replans", 0), "failure": failure, "seed": seed},
+                "replans": getattr(locals().get("expert"), "replans", 0), "failure": failure, "seed": seed,
+            } | ({"expert_noise": expert_noise} if expert_noise > 0 else {}),
         )
         return record
     finally:
         env.close()
+
+
+def dart_action(action: np.ndarray, sigma: float, rng: np.random.Generator) -> np.ndarray:
+    """The executed action of a DART demo: ``action`` with N(0, sigma²) rad added to the six arm joints."""
+    if sigma <= 0:
+        return action
+    executed = np.array(action, dtype=np.float32, copy=True)
+    executed[:6] += rng.normal(0.0, sigma, 6).astype(np.float32)
+    return executed
 
 
 def _append_frame(frames: dict, obs: dict, action: np.ndarray, cameras) -> None:
