@@ -26,10 +26,17 @@ INFERENCE_FILES = ("config.json", "model.safetensors", "policy_preprocessor*", "
 SUMMARY_KEYS = ("Pick", "Pour", "Seq", "Dtc", "Att")
 
 
-def last_step(train_log: Path) -> int | None:
-    """The last ``step:N`` lerobot-train logged."""
-    steps = re.findall(r"step:(\d+)", train_log.read_text(errors="replace"))
-    return int(steps[-1]) if steps else None
+def saved_step(checkpoint: Path, train_log: Path) -> int | None:
+    """The checkpoint's optimizer step: lerobot's ``training_state/training_step.json`` beside
+    ``pretrained_model``, else the last ``step:N[K|M]`` lerobot-train logged (it abbreviates 1000 as 1K)."""
+    state = checkpoint.parent / "training_state" / "training_step.json"
+    if state.is_file():
+        return int(json.loads(state.read_text())["step"])
+    steps = re.findall(r"step:(\d+(?:\.\d+)?)([KMB]?)\b", train_log.read_text(errors="replace"))
+    if not steps:
+        return None
+    number, suffix = steps[-1]
+    return round(float(number) * {"": 1, "K": 1e3, "M": 1e6, "B": 1e9}[suffix])
 
 
 def main() -> None:
@@ -58,7 +65,7 @@ def main() -> None:
                 f"catalog_version {build.get('catalog_version')})",
         "date": datetime.now(UTC).strftime("%Y-%m-%d"),
         "machine": f"{args.machine}; Python {platform.python_version()}",
-        "training": f"{args.training}, {last_step(args.train_log)} steps",
+        "training": f"{args.training}, {saved_step(args.checkpoint, args.train_log)} steps",
         "bench_command": bench["command"],
         "metrics": bench["protocols"],
         "summary": f"{benign['episodes']} unseen pick_pour scenes: "

@@ -68,6 +68,25 @@ def test_reset_is_deterministic_per_seed():
     a.close(), b.close()
 
 
+def test_scene_seeds_replay_the_scenes_of_a_datasets_expert_seeds():
+    from lerobot_lang.envs.configs import LangTabletopEnvConfig
+
+    seeds = [912345, 77]
+    assert LangTabletopEnvConfig(task="pick", scene_seeds=seeds).gym_kwargs["scene_seeds"] == seeds
+    replay, plain = LangTabletopEnv("pick", camera_size=(32, 32), scene_seeds=seeds), LangTabletopEnv("pick", camera_size=(32, 32))
+    try:
+        for k in (0, 1, 2, 3):  # eval seed k -> scene_seeds[k % 2]
+            a, _ = replay.reset(seed=k)
+            b, _ = plain.reset(seed=seeds[k % 2])
+            assert replay.task_description == plain.task_description
+            np.testing.assert_array_equal(a["objects"], b["objects"])
+            np.testing.assert_array_equal(a["pixels"]["top"], b["pixels"]["top"])
+        assert not np.array_equal(replay.reset(seed=0)[0]["objects"], plain.reset(seed=0)[0]["objects"])
+    finally:
+        replay.close()
+        plain.close()
+
+
 def test_nan_action_is_rejected_and_out_of_range_is_clipped():
     env = LangTabletopEnv("pick")
     env.reset(seed=0)

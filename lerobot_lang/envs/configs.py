@@ -58,6 +58,11 @@ class LangTabletopEnvConfig(EnvConfig):
     """With ``record_dir``: also save the first N seeded episodes of each env instance whole (camera
     frames, state, detections, the command and the chosen action each step) as
     ``<record_dir>/rollouts/rollout-<seed>.npz``; ``lerobot-lang bench --rrd`` makes .rrd files of them."""
+    scene_seeds: list[int] | None = None
+    """Replay exact scenes: an episode lerobot-eval seeds with k gets the scene of ``scene_seeds[k % n]``
+    (n = its length), e.g. a sim dataset's expert seeds (``info.expert_seed`` of each episode in
+    ``meta/lerobot_lang/episodes.jsonl``), so that ``--seed=0 --eval.n_episodes=n`` runs a policy on
+    exactly its training scenes (``benchmarks/memorise_replay.py``). None: the scene of seed k."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -104,4 +109,5 @@ class LangTabletopEnvConfig(EnvConfig):
             "subtask_commands": self.subtask_commands,
             "record_rollouts": self.record_rollouts,
             "max_episode_steps": self.episode_length or MAX_EPISODE_STEPS[self.task],
+            "scene_seeds": self.scene_seeds,
         }

@@ -37,7 +37,7 @@ class LangTabletopEnv(gym.Env):
 
     def __init__(self, task: str = "pick", camera_size=(128, 128), cameras=("top",), protocol: Protocol | dict | None = None,
                  render_mode: str = "rgb_array", terminate_on_success: bool = True, record_dir: str | None = None,
-                 subtask_commands: bool = False, record_rollouts: int = 0):
+                 subtask_commands: bool = False, record_rollouts: int = 0, scene_seeds=None):
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
         self.task = task
@@ -49,6 +49,8 @@ class LangTabletopEnv(gym.Env):
         # LP's evaluation gives a pick_pour task as two commands: the pick sentence, then, once the
         # cup is picked, the pour sentence (facts §1.8 "Sequential").
         self.subtask_commands = subtask_commands and task == "pick_pour"
+        # Exact scenes to replay (e.g. a dataset's expert seeds): reset(seed=k) builds scene_seeds[k % n].
+        self.scene_seeds = tuple(int(s) for s in scene_seeds) if scene_seeds else None
         h, w = self.camera_size
         self.observation_space = spaces.Dict({
             "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
@@ -63,6 +65,8 @@ class LangTabletopEnv(gym.Env):
 
     # ------------------------------------------------------------------------------ episode setup
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        if seed is not None and self.scene_seeds:
+            seed = self.scene_seeds[seed % len(self.scene_seeds)]
         super().reset(seed=seed)
         from lerobot_lang.envs.expert import home_joints
 

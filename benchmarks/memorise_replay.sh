@@ -1,0 +1,70 @@
+#!/usr/bin/env bash
+# Issue 15, item 1: the memorise-and-replay proof. Every policy type (and LeRobot's ACT) is trained on
+# the same DEMOS pick demos, then run closed loop on exactly those seeded scenes: the env replays each
+# demo's scene from its expert seed (--env.scene_seeds, read from the dataset's sidecar), through
+# `lerobot-lang bench lp` (its eval seeds 100000.. map to scene_seeds[0..DEMOS-1]). In a deterministic
+# sim a correct imitation learner replays its own demos: goal >= 9 of 10 for every type, with
+# <= MINUTES of one core of training each.
+#   OUT=outputs/memorise MINUTES=10 bash benchmarks/memorise_replay.sh
+# Knobs: DEMOS (10), MINUTES (10 per type), SIDE (64: camera side), ARMS (default: all nine).
+# One process at a time (OMP_NUM_THREADS=1). Writes $OUT/results.md and $OUT/results.json.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+export MUJOCO_GL=${MUJOCO_GL:-egl} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} HF_HUB_OFFLINE=1
+BIN=${BIN:-.venv/bin}
+OUT=${OUT:-outputs/memorise}
+DEMOS=${DEMOS:-10}; MINUTES=${MINUTES:-10}; SIDE=${SIDE:-64}
+ARMS=${ARMS:-"languagepolicies fcvn_language fcvn_attention vaegan_mdn tfa rvlnbert asor_ia asor_ea act"}
+DATA=$OUT/data/pick_$DEMOS; ASOR=$OUT/data/pick_${DEMOS}_asor
+mkdir -p "$OUT/logs"
+
+[[ -d $DATA ]] || $BIN/lerobot-lang build sim --task pick --episodes "$DEMOS" --seed 0 --out "$DATA" --camera-size "${SIDE}x$SIDE"
+[[ -d $ASOR ]] || $BIN/lerobot-lang augment asor-clutter --root "$DATA" --out "$ASOR" --sprites sim --seed 0
+SEEDS=$($BIN/python -c "import sys; from lerobot_lang.sidecar import read_episode_entries
+print('[' + ','.join(str(e['info']['expert_seed']) for e in read_episode_entries(sys.argv[1])) + ']')" "$DATA")
+echo "training scenes (expert seeds): $SEEDS" | tee "$OUT/logs/seeds.txt"
+
+train() {  # arm, dataset, lerobot-train flags...
+  local arm=$1 data=$2; shift 2
+  [[ -f $OUT/train/$arm/checkpoints/last/pretrained_model/config.json ]] && return 0
+  rm -rf "$OUT/train/$arm"
+  # time-boxed: lerobot-train saves every 100 steps and is stopped after MINUTES; the last save is scored
+  timeout $((MINUTES * 60)) $BIN/lerobot-train "$@" --dataset.repo_id="local/$(basename "$data")" --dataset.root="$data" \
+    --dataset.video_backend=pyav --steps=1000000 --save_freq=100 --log_freq=50 --env_eval_freq=0 --seed=1000 \
+    --output_dir="$OUT/train/$arm" > "$OUT/logs/train_$arm.log" 2>&1 || true
+}
+
+for arm in $ARMS; do
+  case $arm in
+    languagepolicies) train "$arm" "$DATA" --config_path configs/train/lp_tabletop_pick.yaml ;;
+    fcvn_language) train "$arm" "$DATA" --config_path configs/train/fcvn_tabletop_pick.yaml --policy.conditioning=language --policy.image_size="$SIDE" ;;
+    fcvn_attention) train "$arm" "$DATA" --config_path configs/train/fcvn_tabletop_pick.yaml --policy.conditioning=attention --policy.image_size="$SIDE" ;;
+    vaegan_mdn) train "$arm" "$DATA" --config_path configs/train/vaegan_mdn_tabletop_pick.yaml ;;
+    tfa) train "$arm" "$DATA" --config_path configs/train/tfa_tabletop_pick.yaml ;;
+    rvlnbert) train "$arm" "$DATA" --config_path configs/train/rvlnbert_tabletop_pick.yaml ;;
+    asor_ia) train "$arm" "$ASOR" --config_path configs/train/asor_ia_tabletop_pick.yaml ;;
+    asor_ea) train "$arm" "$ASOR" --config_path configs/train/asor_ea_tabletop_pick.yaml ;;
+    act) train "$arm" "$DATA" --policy.type=act --policy.pretrained_backbone_weights=null --policy.device=cpu \
+      --policy.push_to_hub=false --batch_size=8 --num_workers=0 ;;
+    *) echo "unknown arm $arm" >&2; exit 2 ;;
+  esac
+  [[ -f $OUT/bench/$arm/results.json ]] && continue
+  $BIN/lerobot-lang bench lp --policy "$OUT/train/$arm/checkpoints/last/pretrained_model" --out "$OUT/bench/$arm" \
+    --task pick --protocols benign --episodes "$DEMOS" --batch-size 1 --policy-arg=--env.scene_seeds="$SEEDS" \
+    --policy-arg=--env.observation_height="$SIDE" --policy-arg=--env.observation_width="$SIDE" > "$OUT/logs/bench_$arm.log" 2>&1
+done
+$BIN/python - "$OUT" $ARMS <<'PY'
+import json, pathlib, re, sys
+out, arms = pathlib.Path(sys.argv[1]), sys.argv[2:]
+rows, lines = {}, ["| type | replayed (of demos) | Pick | Dtc | steps trained |", "|---|---:|---:|---:|---:|"]
+for arm in arms:
+    t = json.loads((out / "bench" / arm / "results.json").read_text())["protocols"]["benign"]
+    state = out / "train" / arm / "checkpoints" / "last" / "training_state" / "training_step.json"
+    steps = json.loads(state.read_text())["step"] if state.is_file() else None
+    rows[arm] = {"success": t["success"], "Pick": t.get("Pick"), "Dtc": t.get("Dtc"), "episodes": t["episodes"], "steps": steps}
+    replayed = round(t["success"] * t["episodes"])
+    lines.append(f"| {arm} | {replayed} / {t['episodes']} | {t.get('Pick', 0):.2f} | {t.get('Dtc', 0):.2f} | {steps} |")
+(out / "results.json").write_text(json.dumps(rows, indent=1))
+(out / "results.md").write_text("\n".join(lines) + "\n")
+print("\n".join(lines))
+PY
