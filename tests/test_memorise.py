@@ -1,0 +1,36 @@
+"""The scaled-down memorise-and-replay proof (issue 15, item 1; full run: ``benchmarks/memorise_replay.sh``):
+LanguagePolicies trained on 2 pick demos with unmodified ``lerobot-train`` replays both, closed loop, on
+their own scenes (``--env.scene_seeds`` = the demos' expert seeds)."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+from dataset_builders.sim import build_sim
+from lerobot_lang.sidecar import read_episode_entries
+
+BIN = Path(sys.executable).parent
+CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "train"
+
+
+def test_languagepolicies_replays_its_two_training_demos(tmp_path):
+    data = build_sim("pick", 2, 0, tmp_path / "demos", camera_size=(32, 32), cameras=()).out
+    seeds = "[" + ",".join(str(e["info"]["expert_seed"]) for e in read_episode_entries(data)) + "]"
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
+    train = [BIN / "lerobot-train", f"--config_path={CONFIGS / 'lp_tabletop_pick.yaml'}", "--dataset.repo_id=local/demos",
+             f"--dataset.root={data}", "--steps=1500", "--save_freq=1500", "--log_freq=500", "--env_eval_freq=0",
+             f"--output_dir={tmp_path / 'train'}"]
+    done = subprocess.run([str(a) for a in train], capture_output=True, text=True, env=env, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+    bench = [BIN / "lerobot-lang", "bench", "lp", "--policy", tmp_path / "train/checkpoints/last/pretrained_model",
+             "--out", tmp_path / "bench", "--task", "pick", "--protocols", "benign", "--episodes", "2", "--batch-size", "1",
+             f"--policy-arg=--env.scene_seeds={seeds}", "--policy-arg=--env.observation_height=32",
+             "--policy-arg=--env.observation_width=32"]
+    done = subprocess.run([str(a) for a in bench], capture_output=True, text=True, env=env, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    table = json.loads((tmp_path / "bench" / "results.json").read_text())["protocols"]["benign"]
+    assert table["episodes"] == 2 and table["success"] == 1.0, table
