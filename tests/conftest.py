@@ -50,6 +50,18 @@ def hermetic_env(tmp_path, monkeypatch):
         monkeypatch.setenv(name, value)
 
 
+def run_cli(argv: Sequence, capsys) -> tuple[int, str, str]:
+    """Run ``lerobot-lang`` in-process; return (exit code, stdout, stderr)."""
+    from lerobot_lang.cli import main
+
+    try:
+        code = main([str(a) for a in argv])
+    except SystemExit as exit_:
+        code = exit_.code
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
 def fake_episode(
     task: str, seed: int, camera_size: tuple[int, int] = (16, 16), protocol: Protocol | None = None,
     cameras: Sequence[str] = ("top",),

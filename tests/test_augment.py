@@ -10,25 +10,16 @@ import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from PIL import Image
 
+from conftest import run_cli
 from dataset_builders.sim import build_sim
 from lerobot_lang.sidecar import read_episode_entries
 from lerobot_lang.augment.asor import read_asor_info
 from lerobot_lang.augment.sim_render import object_spec_of, sprite_labels
 from lerobot_lang.augment.sprites import ASOR_OBJECT_MAP
-from lerobot_lang.cli import main
 
 ASOR_GRID = Path("/work/shared/fixtures/asor_objects_grid")
 STREAM_KEYS = ("da", "e", "ea", "eac")
 pytestmark = pytest.mark.skipif(not ASOR_GRID.is_dir(), reason="the ASOR cut-out fixture is not available")
-
-
-def run_cli(argv, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def augment(root: Path, out: Path, capsys, *extra) -> Path:

@@ -14,7 +14,7 @@ import numpy as np
 import pytest
 from test_build_asor import make_asor_tree
 
-from lerobot_lang.cli import main
+from conftest import run_cli
 
 SAMPLE = Path("/work/shared/fixtures/languagepolicies_sample")
 PICK = "0grm2RA9ZnK_1.json"
@@ -26,15 +26,6 @@ pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason=f"LP sample fixture 
 @pytest.fixture(scope="module")
 def pick() -> dict:
     return json.loads((SAMPLE / PICK).read_text())
-
-
-def run_cli(argv, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def assert_one_line_error(code: int, err: str, *fragments: str) -> None:

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from conftest import run_cli
 from dataset_builders.asor import STATE_ORDER, match_images
 from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
@@ -67,15 +68,6 @@ def write_demo(root: Path, task: int, dem: str, n: int, cameras, rng) -> np.ndar
         human.mkdir(parents=True)
         cv2.imwrite(str(human / f"{stamps[0]}.jpg"), np.zeros((*IMAGE_HW, 3), np.uint8))
     return joints
-
-
-def run_cli(argv, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def data_files(root: Path) -> dict[str, bytes]:

@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from conftest import run_cli
 from dataset_builders.languagepolicies import STATE_COLUMNS
 from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
@@ -23,15 +24,6 @@ PAIR = ("0grm2RA9ZnK_1.json", "0grm2RA9ZnK_2.json")
 BIN = Path(sys.executable).parent
 
 pytestmark = pytest.mark.skipif(not SAMPLE.is_dir(), reason=f"LP sample fixture missing: {SAMPLE}")
-
-
-def run_cli(argv, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def data_files(root: Path) -> dict[str, bytes]:

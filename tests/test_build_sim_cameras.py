@@ -7,11 +7,10 @@ from pathlib import Path
 
 import numpy as np
 import pyarrow.parquet as pq
-from conftest import fake_episode
+from conftest import fake_episode, run_cli
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.sim import build_sim
-from lerobot_lang.cli import main
 from lerobot_lang.sidecar import read_build, read_episode_entries
 
 SAME_COLUMNS = ("observation.state", "action", "observation.objects", "task_index", "timestamp", "frame_index")
@@ -19,15 +18,6 @@ SAME_COLUMNS = ("observation.state", "action", "observation.objects", "task_inde
 
 def frames(root: Path):
     return pq.read_table(sorted((root / "data").rglob("*.parquet"))).to_pandas()
-
-
-def run_cli(argv: list, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def test_cameras_none_has_no_image_feature_and_the_same_frames_as_a_camera_build(tmp_path, capsys):

@@ -11,6 +11,7 @@ import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
 
+from conftest import run_cli
 from lerobot_lang.check import check_dataset
 from lerobot_lang.cli import main
 from lerobot_lang.language.catalog import CATALOG_VERSION
@@ -19,15 +20,6 @@ DATA_FILE = "data/chunk-000/file-000.parquet"
 EPISODES_META = "meta/episodes/chunk-000/file-000.parquet"
 VIDEO_FILE = "videos/observation.images.top/chunk-000/file-000.mp4"
 SIDECAR = "meta/lerobot_lang/episodes.jsonl"
-
-
-def run_cli(argv: list, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 @pytest.fixture(scope="module")

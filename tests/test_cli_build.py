@@ -8,26 +8,15 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import fake_episode, slow_fake_episode
+from conftest import fake_episode, run_cli, slow_fake_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.sim import ATTEMPTS_PER_EPISODE, ExpertGaveUp, build_sim, expert_seed
 from lerobot_lang.sidecar import read_build, read_episode_entries
-from lerobot_lang.cli import main
 from lerobot_lang.tasks import Protocol
 
 LEROBOT_LANG = Path(sys.executable).parent / "lerobot-lang"
 TESTS_DIR = Path(__file__).parent
-
-
-def run_cli(argv: list[str], capsys) -> tuple[int, str, str]:
-    """Run ``lerobot-lang`` in-process; return (exit code, stdout, stderr)."""
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def tree(root: Path) -> list[str]:

@@ -20,6 +20,7 @@ from huggingface_hub import HfApi
 from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from conftest import run_cli
 from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang import hub
 from lerobot_lang.cli import main
@@ -27,15 +28,6 @@ from lerobot_lang.language.parser import tokenize
 
 LEROBOT_LANG = Path(sys.executable).parent / "lerobot-lang"
 SECRET = "hf_not_a_real_token_0123456789"
-
-
-def run_cli(argv: list, capsys) -> tuple[int, str, str]:
-    try:
-        code = main([str(a) for a in argv])
-    except SystemExit as exit_:
-        code = exit_.code
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 def tree(root: Path) -> dict[str, int]:
