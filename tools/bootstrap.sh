@@ -1,6 +1,8 @@
 #!/usr/bin/env bash
 # Find Python >= 3.12, create .venv if missing, install the project with its test extras.
-# Re-running is cheap: the install is skipped while pyproject.toml is unchanged.
+# Re-running is cheap: the install is skipped while pyproject.toml and constraints.txt are unchanged.
+# constraints.txt pins every dependency to the versions of a verified install (CI's); refresh it with
+# tools/freeze_constraints.py (see the README).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -25,11 +27,11 @@ if [ ! -x .venv/bin/python ]; then
   echo "[bootstrap] creating .venv with $PY"
   "$PY" -m venv .venv
 fi
-STAMP=".venv/.installed-$(sha1sum pyproject.toml | cut -c1-12)"
+STAMP=".venv/.installed-$(cat pyproject.toml constraints.txt | sha1sum | cut -c1-12)"
 if [ ! -f "$STAMP" ]; then
   echo "[bootstrap] installing lerobot-lang and its dependencies (first time: a few minutes, torch is large)"
   .venv/bin/python -m pip install --quiet --upgrade pip
-  .venv/bin/python -m pip install --quiet -e ".[test]"
+  .venv/bin/python -m pip install --quiet -e ".[test]" -c constraints.txt
   rm -f .venv/.installed-*
   touch "$STAMP"
 fi
