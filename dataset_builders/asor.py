@@ -46,6 +46,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
 from dataset_builders.languagepolicies import SourceError
 from lerobot_lang.language.sentences import TaskSpec
 
@@ -298,6 +299,9 @@ def read_joints(root: Path, demo: Demo) -> np.ndarray:
     joints = joints.astype(np.float64)
     if not np.isfinite(joints).all():
         raise SourceError(f"{path}: row {int(np.argwhere(~np.isfinite(joints))[0][0])} has a non-finite value")
+    if (row := first_row_beyond_float32(joints)) is not None:
+        raise SourceError(f"{path}: row {row} has a value beyond float32's range (|x| > {FLOAT32_MAX:.3g}; the "
+                          "dataset stores float32)")
     if (joints[:, 1] != demo.task).any():
         raise SourceError(f"{path}: column 'task' is not {demo.task} in row {int(np.argmax(joints[:, 1] != demo.task))}")
     steps = np.diff(joints[:, 0])

@@ -59,6 +59,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
 from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import CATALOG_VERSION, ObjectSpec, object_from_class_id
@@ -74,6 +75,7 @@ PHASES = {"1": "pick", "2": "pour"}
 PHASE_TARGET_TYPE = {"pick": "cup", "pour": "bowl"}
 LITTLE_BELOW_DEGREES = 150  # voice.py: amount < 150 -> "little"
 CUP_CLASS_OFFSET = 20
+LP_IDS = {"bowl": range(1, 21), "cup": range(1, 4)}  # utils/voice.py: map_bowls 1..20, map_cups 1..3
 NORMALIZATION_FILE = "normalization_v2.pkl"
 PICKLE_SUFFIXES = (".pkl", ".pickle")
 FEATURES = {
@@ -354,6 +356,9 @@ def number_array(data: dict, key: str, source: SubtaskFile, *, width: int, min_r
     if not np.isfinite(array).all():
         row = int(np.argwhere(~np.isfinite(array))[0][0])
         raise SourceError(f"{source.path}: field {key!r} has a non-finite value in row {row}")
+    if (row := first_row_beyond_float32(array)) is not None:
+        raise SourceError(f"{source.path}: field {key!r} has a value in row {row} beyond float32's range "
+                          f"(|x| > {FLOAT32_MAX:.3g}; the dataset stores float32)")
     return array
 
 
@@ -409,9 +414,9 @@ def scene_objects(data: dict, source: SubtaskFile) -> list[ObjectSpec]:
             raise SourceError(f"{source.path}: field 'ints' has an unknown {kind} id {lp_id}")
         scene.append(obj)
     floats = _numeric_array(field(data, "floats", list, source), "floats", source)
-    if floats.shape != (3 * len(scene),) or not np.isfinite(floats).all():
+    if floats.shape != (3 * len(scene),) or not np.isfinite(floats).all() or first_row_beyond_float32(floats) is not None:
         raise SourceError(f"{source.path}: field 'floats' must be {3 * len(scene)} finite numbers ([x, y, yaw] per "
-                          f"object in 'ints'), got shape {list(floats.shape)}")  # fmt: skip
+                          f"object in 'ints', within float32's range), got shape {list(floats.shape)}")  # fmt: skip
     return scene
 
 
@@ -425,13 +430,16 @@ def task_spec(data: dict, scene: list[ObjectSpec], source: SubtaskFile) -> tuple
         raise SourceError(f"{source.path}: field 'target/type' is {target_type!r}; a {source.phase} targets a "
                           f"{PHASE_TARGET_TYPE[source.phase]}")  # fmt: skip
     target_id = field(data, "target/id", int, source)
+    if target_id not in LP_IDS[target_type]:  # a cup id -1 would otherwise name bowl class 19
+        ids = LP_IDS[target_type]
+        raise SourceError(f"{source.path}: field 'target/id' is {target_id}; LP's {target_type} ids are {ids[0]}..{ids[-1]}")
     class_id = target_id + (CUP_CLASS_OFFSET if target_type == "cup" else 0)
     matches = [i for i, obj in enumerate(scene) if obj.class_id == class_id]
     if len(matches) != 1:
         raise SourceError(f"{source.path}: field 'target/id' {target_id} names {len(matches)} {target_type}s in 'ints'")
     amount = field(data, "amount", (int, float), source)
-    if not math.isfinite(amount) or amount <= 0:
-        raise SourceError(f"{source.path}: field 'amount' must be a positive pour angle in degrees, got {amount!r}")
+    if not math.isfinite(amount) or not 0 < amount <= 360:
+        raise SourceError(f"{source.path}: field 'amount' must be a pour angle in degrees, 0 < amount <= 360, got {amount!r}")
     spec = TaskSpec(
         action=source.phase,
         target_index=matches[0],
