@@ -88,7 +88,7 @@ LP_JSON_CASES = {
     "phase contradicts file name": (with_field("phase", 1), "field 'phase' is 1, the file name says pick"),
     "phase boolean": (with_field("phase", True), "field 'phase' is bool"),
     "name contradicts file name": (with_field("name", "other"), "field 'name' is 'other'"),
-    "amount negative": (with_field("amount", -5), "field 'amount' must be a positive pour angle"),
+    "amount negative": (with_field("amount", -5), "field 'amount' must be a pour angle in degrees, 0 < amount <= 360"),
     "amount a string": (with_field("amount", "some"), "field 'amount' is str"),
     "trajectory wrong width": (lambda d: {**d, "trajectory": [r[:6] for r in d["trajectory"]]}, "field 'trajectory' has shape [121, 6]"),
 }  # fmt: skip

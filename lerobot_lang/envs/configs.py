@@ -60,9 +60,10 @@ class LangTabletopEnvConfig(EnvConfig):
     ``<record_dir>/rollouts/rollout-<seed>.npz``; ``lerobot-lang bench --rrd`` makes .rrd files of them."""
     scene_seeds: list[int] | None = None
     """Replay exact scenes: an episode lerobot-eval seeds with k gets the scene of ``scene_seeds[k % n]``
-    (n = its length), e.g. a sim dataset's expert seeds (``info.expert_seed`` of each episode in
-    ``meta/lerobot_lang/episodes.jsonl``), so that ``--seed=0 --eval.n_episodes=n`` runs a policy on
-    exactly its training scenes (``benchmarks/memorise_replay.py``). None: the scene of seed k."""
+    (n = its length), e.g. a sim dataset's expert seeds (``info.expert_seed`` of each episode's
+    task-spec entry, ``lerobot_lang.sidecar.read_episode_entries``), so that ``--seed=0
+    --eval.n_episodes=n`` runs a policy on exactly its training scenes (``benchmarks/memorise_replay.sh``).
+    None: the scene of seed k."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
