@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Issue 14's LanguagePolicies run: data, then two trainings side by side (LP's scalar class id vs the
 # one-hot id encoding, one core each, same data, seed and budget), then the same unseen scenes for both.
-#   EPISODES=1200 MINUTES=55 SCENES=100 bash benchmarks/lp_scale_run.sh
+#   EPISODES=1200 MINUTES=55 SCENES=100 TBS=512 bash benchmarks/lp_scale_run.sh    (the 2.4 k run of 2026-12-18)
 #   EPISODES=2500 CAMERAS=none ENCODINGS=onehot TBS=128 MINUTES=50 bash benchmarks/lp_scale_run.sh
 # Writes data/pp$EPISODES, outputs/train/lp_pp${EPISODES}_$ENC, outputs/bench/lp_pp${EPISODES}_$ENC for each
 # ENC of $ENCODINGS (default: both); the build's wall time goes to logs/build_pp$EPISODES.log.
@@ -9,7 +9,7 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL=egl HF_HUB_OFFLINE=1 OMP_NUM_THREADS=1
 EPISODES=${EPISODES:-1200}; MINUTES=${MINUTES:-55}; SCENES=${SCENES:-100}
-CAMERAS=${CAMERAS:-top}; ENCODINGS=${ENCODINGS:-scalar onehot}; TBS=${TBS:-512}; SAVE=${SAVE:-250}
+CAMERAS=${CAMERAS:-top}; ENCODINGS=${ENCODINGS:-scalar onehot}; TBS=${TBS:-128}; SAVE=${SAVE:-250}
 BIN=.venv/bin
 DATA=data/pp$EPISODES
 if [ ! -d "$DATA" ]; then
