@@ -2,9 +2,9 @@
 with its provenance: the training command, data, date, machine and the bench results it was scored with.
 
     .venv/bin/python benchmarks/ship_lp_checkpoint.py \\
-      --checkpoint outputs/train/lp_pp1200_onehot/checkpoints/last/pretrained_model \\
-      --bench outputs/bench/lp_pp1200_onehot/results.json --train-log logs/train_lp_pp1200_onehot.log \\
-      --data data/pp1200 --training "55 CPU-minutes" --command "..."
+      --checkpoint outputs/train/lp_pp2500_onehot/checkpoints/last/pretrained_model \\
+      --bench outputs/bench/lp_pp2500_onehot/results.json --train-log logs/train_lp_pp2500_onehot.log \\
+      --data data/pp2500 --training "50 CPU-minutes on one core" --command "..."
 
 Only lerobot's inference files are copied (config, weights, processors), not ``train_config.json``
 (it names local paths); the MiniLM table is not in the weights (the policy reads it from its package).
