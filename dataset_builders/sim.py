@@ -93,11 +93,7 @@ def build_sim(
     with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
-    _check_sim_args(task, episodes, seed, workers, camera_size, protocol, cameras)
-    if not isinstance(expert_noise, int | float) or not 0 <= expert_noise <= MAX_EXPERT_NOISE:
-        raise BuildInputError(f"expert_noise must be a number of radians in 0..{MAX_EXPERT_NOISE}, got {expert_noise!r}")
-    if image_storage not in IMAGE_STORAGES:
-        raise BuildInputError(f"image_storage must be one of {', '.join(IMAGE_STORAGES)}, got {image_storage!r}")
+    _check_sim_args(task, episodes, seed, workers, camera_size, protocol, cameras, image_storage, expert_noise)
     cameras = tuple(cameras)
     from dataset_builders.writer import write_sharded  # imports torch: slow
     from lerobot_lang.publish import check_output_dir
@@ -216,7 +212,7 @@ def _scripted_expert() -> EpisodeSource:
 
 def _check_sim_args(
     task: str, episodes: int, seed: int, workers: int, camera_size: Sequence[int], protocol: Protocol,
-    cameras: Sequence[str],
+    cameras: Sequence[str], image_storage: str, expert_noise: float,
 ) -> None:
     if task not in TASKS:
         raise BuildInputError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
@@ -231,6 +227,10 @@ def _check_sim_args(
         raise BuildInputError(f"protocol must be a Protocol, got {type(protocol).__name__}")
     if isinstance(cameras, str) or any(c not in CAMERAS for c in cameras) or len(set(cameras)) != len(cameras):
         raise BuildInputError(f"cameras must be distinct names from {', '.join(CAMERAS)} (() for none), got {cameras!r}")
+    if image_storage not in IMAGE_STORAGES:
+        raise BuildInputError(f"image_storage must be one of {', '.join(IMAGE_STORAGES)}, got {image_storage!r}")
+    if isinstance(expert_noise, bool) or not isinstance(expert_noise, int | float) or not 0 <= expert_noise <= MAX_EXPERT_NOISE:
+        raise BuildInputError(f"expert_noise must be a number of radians in 0..{MAX_EXPERT_NOISE}, got {expert_noise!r}")
 
 
 def _is_int(value) -> bool:
