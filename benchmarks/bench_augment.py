@@ -22,14 +22,14 @@ from pathlib import Path
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
 
-import cv2  # noqa: E402
-import numpy as np  # noqa: E402
-import torch  # noqa: E402
-from PIL import Image  # noqa: E402
+import cv2
+import numpy as np
+import torch
+from PIL import Image
 
-from lerobot_lang.augment.asor import draw_episode  # noqa: E402
-from lerobot_lang.augment.compositing import composite, prepare_pastes, transformed_sprite  # noqa: E402
-from lerobot_lang.augment.sprites import load_sprite_folder  # noqa: E402
+from lerobot_lang.augment.asor import draw_episode
+from lerobot_lang.augment.compositing import composite, prepare_pastes, transformed_sprite
+from lerobot_lang.augment.sprites import load_sprite_folder
 
 ASOR_GRID = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "asor_objects_grid"  # ../shared of the repo
 SIDE = 128
