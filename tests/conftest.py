@@ -26,6 +26,7 @@ def _hermetic_env(root: Path) -> dict[str, str]:
     return {
         "HF_HOME": str(root / "hf_home"),
         "HF_LEROBOT_HOME": str(root / "hf_lerobot_home"),
+        "LEROBOT_LANG_FRAME_CACHE": str(root / "frame_cache"),
         "HF_HUB_OFFLINE": "1",
         "MUJOCO_GL": "egl",
     }
