@@ -222,7 +222,7 @@ def write_sharded(
     with _quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
         shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
-        _merge_shards(shard_roots, dataset, repo_id)
+        merge_datasets(shard_roots, dataset, repo_id)
         _merge_episode_files(shard_roots, dataset)
         _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
         publish(dataset, out, workspace, overwrite)
@@ -450,8 +450,10 @@ def _write_shards(
     return roots, entries
 
 
-def _merge_shards(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
-    """Merge the shards with lerobot's ``aggregate_datasets``, then restore lerobot's frame schema.
+def merge_datasets(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
+    """Merge datasets of the same features (a build's shards, DAgger's rounds) with lerobot's
+    ``aggregate_datasets`` into a new ``dataset`` folder, then restore lerobot's frame schema. Our
+    sidecar is not merged (:func:`lerobot_lang.repair.repair_sidecar` rebuilds it by uid).
 
     ``aggregate_datasets`` passes data through pandas and writes the 1-D vectors (``observation.state``,
     ``observation.objects``, ...) back as variable-size lists, where ``LeRobotDataset.create`` writes

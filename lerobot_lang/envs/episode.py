@@ -6,6 +6,12 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+ACTOR_FEATURE = "actor"
+"""Per-frame int64 data column (shape (1,)): who executed the frame's step, :data:`ACTOR_EXPERT` (the
+scripted expert, also with DART noise) or :data:`ACTOR_POLICY` (a DAgger rollout's policy). The frame's
+``action`` is the expert's label either way. Not an ``observation.*`` key, so no policy reads it."""
+ACTOR_EXPERT, ACTOR_POLICY = 0, 1
+
 
 @dataclass
 class Subtask:
@@ -30,7 +36,8 @@ class EpisodeRecord:
 
     ``frames`` maps lerobot feature keys to arrays with a leading time axis T:
     ``observation.state`` (T,7) float32, ``action`` (T,7) float32, ``observation.objects`` (T,30)
-    float32 (6 detection rows of 5, flattened) and ``observation.images.<cam>`` (T,H,W,3) uint8.
+    float32 (6 detection rows of 5, flattened), ``observation.images.<cam>`` (T,H,W,3) uint8 and
+    :data:`ACTOR_FEATURE` (T,1) int64.
     """
 
     frames: dict[str, np.ndarray]

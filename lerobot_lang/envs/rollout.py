@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 
-from lerobot_lang.envs.episode import EpisodeRecord, Interjection, Subtask, to_jsonable
+from lerobot_lang.envs.episode import (ACTOR_EXPERT, ACTOR_FEATURE, ACTOR_POLICY, EpisodeRecord, Interjection,
+                                       Subtask, to_jsonable)
 from lerobot_lang.envs.expert import ExpertController, IKFailure
 from lerobot_lang.envs.tabletop import LangTabletopEnv
 from lerobot_lang.language import generate_paraphrases, generate_sentence, subtask_sentences
@@ -13,30 +16,48 @@ from lerobot_lang.tasks import MAX_EPISODE_STEPS, Protocol
 N_PARAPHRASES = 5
 
 
+Learner = Callable[[dict, str], np.ndarray]
+"""A DAgger learner: ``learner(frame, sentence) -> (7,) action`` for one recorded frame (the dataset's
+``observation.*`` arrays of this step) and the command in force; ``learner.reset()`` starts an episode."""
+
+
 def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Protocol | None = None,
-                    cameras=("top",), expert_noise: float = 0.0) -> EpisodeRecord:
+                    cameras=("top",), expert_noise: float = 0.0, learner: Learner | None = None,
+                    beta: float = 1.0) -> EpisodeRecord:
     """Run the expert on the scene of ``seed``; deterministic for a seed. ``record.success`` says if it worked.
 
     ``expert_noise`` > 0 makes it a DART demo (Laskey et al. 2017): the env executes the expert's
     action plus N(0, expert_noise²) rad on each arm joint (the gripper is left clean), and the frame's
     ``action`` label is the expert's clean action at the state the noise led to (the expert replans
     from the measured joints when they drift too far, ``ExpertController(replan_on_drift=True)``).
+
+    With a ``learner`` it is a DAgger rollout (Ross et al. 2011): at each step the expert acts with
+    probability ``beta`` and the learner otherwise; every frame's label is still the expert's action
+    at the visited state (replanned from the measured joints as for DART), and the
+    :data:`ACTOR_FEATURE` column says who acted. ``record.success`` is then the env's success alone:
+    a rollout the expert could not finish (an IK failure from a state the learner led to) keeps the
+    frames labelled so far.
     """
     env = LangTabletopEnv(task, camera_size=camera_size, cameras=cameras, protocol=protocol, terminate_on_success=False)
     try:
         obs, info = env.reset(seed=seed)
         first_spec, first_sentence = env.task_spec, env.task_description
-        frames = {"observation.state": [], "action": [], "observation.objects": []}
+        frames = {"observation.state": [], "action": [], "observation.objects": [], ACTOR_FEATURE: []}
         frames.update({f"observation.images.{c}": [] for c in cameras})
         phases: list[str] = []
-        noise = np.random.default_rng([seed, 11])
+        noise, mixing = np.random.default_rng([seed, 11]), np.random.default_rng([seed, 13])
+        if learner is not None:
+            learner.reset()
         try:
-            expert = ExpertController(env, replan_on_drift=expert_noise > 0)
+            expert = ExpertController(env, replan_on_drift=expert_noise > 0 or learner is not None)
             while not expert.done and len(phases) < MAX_EPISODE_STEPS[task]:
                 action, phase, _ = expert.act()
-                _append_frame(frames, obs, action, cameras)
+                actor = ACTOR_EXPERT if learner is None or mixing.random() < beta else ACTOR_POLICY
+                _append_frame(frames, obs, action, cameras, actor)
                 phases.append(phase)
-                obs, _, terminated, _, info = env.step(dart_action(action, expert_noise, noise))
+                executed = (dart_action(action, expert_noise, noise) if actor == ACTOR_EXPERT
+                            else learner(_last_frame(frames, cameras), env.task_description))
+                obs, _, terminated, _, info = env.step(executed)
                 if terminated:
                     break
             failure = None
@@ -51,10 +72,11 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
                                           vocabulary=env.protocol.vocabulary, exclude=[first_sentence]),
             subtasks=_subtasks(env, phases, first_spec, first_sentence, rng),
             interjections=[Interjection(frame=t, text=text) for t, text, _ in env.interjections],
-            success=failure is None and bool(info["is_success"]) and len(phases) > 0,
+            success=(failure is None or learner is not None) and bool(info["is_success"]) and len(phases) > 0,
             info={k: to_jsonable(v) for k, v in info.items()} | {
                 "replans": getattr(locals().get("expert"), "replans", 0), "failure": failure, "seed": seed,
-            } | ({"expert_noise": expert_noise} if expert_noise > 0 else {}),
+            } | ({"expert_noise": expert_noise} if expert_noise > 0 else {})
+              | ({"beta": beta, "policy_steps": int(np.sum(frames[ACTOR_FEATURE]))} if learner is not None else {}),
         )
         return record
     finally:
@@ -70,12 +92,19 @@ def dart_action(action: np.ndarray, sigma: float, rng: np.random.Generator) -> n
     return executed
 
 
-def _append_frame(frames: dict, obs: dict, action: np.ndarray, cameras) -> None:
+def _append_frame(frames: dict, obs: dict, action: np.ndarray, cameras, actor: int) -> None:
     frames["observation.state"].append(obs["agent_pos"])
     frames["action"].append(np.asarray(action, dtype=np.float32))
     frames["observation.objects"].append(obs["objects"])
+    frames[ACTOR_FEATURE].append(np.array([actor], dtype=np.int64))
     for c in cameras:
         frames[f"observation.images.{c}"].append(obs["pixels"][c])
+
+
+def _last_frame(frames: dict, cameras) -> dict:
+    """The observations just appended, keyed as the dataset's features (what a learner reads)."""
+    keys = ["observation.state", "observation.objects", *(f"observation.images.{c}" for c in cameras)]
+    return {k: frames[k][-1] for k in keys}
 
 
 def _phase_sentences(env: LangTabletopEnv, spec, sentence: str, rng) -> dict[str, str]:

@@ -57,7 +57,7 @@ def replay_observations(policy_path: Path | None, observations: dict[str, np.nda
     actions, attention, phase = [], [], []
     with torch.inference_mode():
         for t, sentence in enumerate(sentences):
-            obs = {k: _as_policy_tensor(k, v[t]) for k, v in observations.items()}
+            obs = {k: as_policy_tensor(k, v[t]) for k, v in observations.items()}
             obs["task"] = [sentence]
             action = post(policy.select_action(pre(obs)))
             actions.append(np.asarray(action[0], dtype=np.float32))
@@ -68,7 +68,7 @@ def replay_observations(policy_path: Path | None, observations: dict[str, np.nda
     return Replay(np.stack(actions), np.stack(attention) if attention else None, np.array(phase) if phase else None)
 
 
-def _as_policy_tensor(key: str, value: np.ndarray):
+def as_policy_tensor(key: str, value: np.ndarray):
     """One frame's value as lerobot-eval hands it to the preprocessor (images: float CHW in [0, 1])."""
     import torch
 

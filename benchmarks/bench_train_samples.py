@@ -1,0 +1,126 @@
+"""Training samples/s of every image policy beside LeRobot's ACT, in one run on one core (issue 15, item 3).
+
+Each arm is an unmodified ``lerobot-train`` on the same small ``build sim`` pick set (the ASOR types on
+its ``augment asor-clutter`` copy), frames read through the decoded-frame cache
+(``--dataset.video_backend=frame_cache``), one torch thread, ``num_workers=0``. It trains for
+``--steps`` steps and logs every ``--log-every``; the rate is lerobot's own: ``batch_size /
+(updt_s + data_s)``, averaged over the log windows after the first (warm-up). A sample is one
+training item of lerobot's sampler: one frame (with its delta frames: FCVN's t-1, the VAE-GAN
+family's window of ``sequence_length`` frames).
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_train_samples.py [--preset cpu|paper|both] [--arms fcvn_attention,act]
+
+Arms read their config from ``configs/train/<type>_tabletop_pick.yaml`` (the CPU preset; ``--preset
+paper``: the papers' sizes, ``configs/train/<type>_tabletop_pick_paper.yaml``). Prints one JSON line per arm and
+a Markdown table at the end.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+BIN = Path(sys.executable).parent
+ARMS = ("fcvn_language", "fcvn_attention", "vaegan_mdn", "tfa", "asor_ia", "asor_ea", "rvlnbert", "act")
+CONFIG_TYPE = {"fcvn_language": "fcvn", "fcvn_attention": "fcvn"}
+EXTRA = {"fcvn_language": ["--policy.conditioning=language"], "fcvn_attention": ["--policy.conditioning=attention"]}
+ASOR_DATA = {"asor_ia", "asor_ea"}
+# LeRobot's ACT as its own docs train it, with the backbone from scratch (no weights download here).
+ACT_FLAGS = ["--policy.type=act", "--policy.pretrained_backbone_weights=null", "--policy.device=cpu",
+             "--policy.push_to_hub=false", "--num_workers=0"]
+LOG = re.compile(r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+)")
+
+
+def config_path(arm: str, preset: str) -> Path | None:
+    if arm == "act":
+        return None
+    suffix = {"cpu": "", "paper": "_paper"}[preset]
+    return REPO / "configs" / "train" / f"{CONFIG_TYPE.get(arm, arm)}_tabletop_pick{suffix}.yaml"
+
+
+def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_every: int, batch: int | None,
+               out: Path) -> dict:
+    """Run ``lerobot-train`` for ``steps`` steps; lerobot's logged samples/s after the first log window."""
+    config = config_path(arm, preset)
+    argv = [str(BIN / "lerobot-train"), f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}",
+            f"--dataset.video_backend=frame_cache", f"--steps={steps}", f"--log_freq={log_every}",
+            "--save_checkpoint=false", "--env_eval_freq=0", "--seed=1000", f"--output_dir={out}"]
+    argv += ACT_FLAGS + [f"--batch_size={batch or 8}"] if config is None else [f"--config_path={config}"]
+    argv += EXTRA.get(arm, [])
+    if batch is not None and config is not None:
+        argv.append(f"--batch_size={batch}")
+    env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
+    started = time.perf_counter()
+    run = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=REPO)
+    wall = time.perf_counter() - started
+    windows = [(float(m["updt"]), float(m["data"])) for m in LOG.finditer(run.stdout + run.stderr)]
+    if run.returncode != 0 or len(windows) < 2:
+        tail = (run.stdout + run.stderr)[-3000:]
+        raise SystemExit(f"{arm} ({preset}): lerobot-train exited {run.returncode} with {len(windows)} log windows\n{tail}")
+    used = batch or _config_batch(config)
+    updt = sum(u for u, _ in windows[1:]) / len(windows[1:])
+    data_s = sum(d for _, d in windows[1:]) / len(windows[1:])
+    return {"arm": arm, "preset": preset, "side": side, "batch_size": used, "updt_ms": round(updt * 1e3, 1),
+            "data_ms": round(data_s * 1e3, 1), "samples_per_s": round(used / (updt + data_s), 1),
+            "steps": steps, "wall_s": round(wall, 1), "config": str(config.relative_to(REPO)) if config else "act"}
+
+
+def _config_batch(config: Path | None) -> int:
+    if config is None:
+        return 8
+    match = re.search(r"^batch_size:\s*(\d+)", config.read_text(), re.M)
+    return int(match[1]) if match else 8
+
+
+def build_data(root: Path, episodes: int, side: int) -> tuple[Path, Path]:
+    data, asor = root / f"pick_{side}", root / f"pick_{side}_asor"
+    lerobot_lang = str(BIN / "lerobot-lang")
+    subprocess.run([lerobot_lang, "build", "sim", "--task", "pick", "--episodes", str(episodes), "--seed", "0",
+                    "--out", str(data), "--camera-size", f"{side}x{side}"], check=True, capture_output=True)
+    subprocess.run([lerobot_lang, "augment", "asor-clutter", "--root", str(data), "--out", str(asor), "--sprites", "sim",
+                    "--seed", "0"], check=True, capture_output=True)
+    return data, asor
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--preset", choices=("cpu", "paper", "both"), default="cpu")
+    parser.add_argument("--arms", default=",".join(ARMS))
+    parser.add_argument("--episodes", type=int, default=10)
+    parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--log-every", type=int, default=20)
+    parser.add_argument("--batch-size", type=int, default=None, help="override every arm's batch size")
+    parser.add_argument("--keep", type=Path, default=None, help="build the datasets here and keep them")
+    args = parser.parse_args()
+    presets = ("cpu", "paper") if args.preset == "both" else (args.preset,)
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        os.environ.setdefault("LEROBOT_LANG_FRAME_CACHE", str(Path(tmp) / "frame_cache"))
+        root = args.keep or Path(tmp)
+        built: dict[int, tuple[Path, Path]] = {}
+        for preset in presets:
+            for arm in args.arms.split(","):
+                side = 128 if preset == "paper" else 64
+                if side not in built:
+                    built[side] = build_data(root, args.episodes, side)
+                data = built[side][1] if arm in ASOR_DATA else built[side][0]
+                row = train_rate(arm, preset, data, side, args.steps, args.log_every, args.batch_size,
+                                 Path(tmp) / f"train_{preset}_{arm}")
+                print(json.dumps(row), flush=True)
+                rows.append(row)
+    print("\n| type | preset | frames | batch | update ms | data ms | samples/s |\n|---|---|---:|---:|---:|---:|---:|")
+    for r in rows:
+        print(f"| {r['arm']} | {r['preset']} | {r['side']}² | {r['batch_size']} | {r['updt_ms']} | {r['data_ms']} | "
+              f"{r['samples_per_s']} |")
+
+
+if __name__ == "__main__":
+    main()
