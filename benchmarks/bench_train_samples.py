@@ -51,7 +51,7 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
     """Run ``lerobot-train`` for ``steps`` steps; lerobot's logged samples/s after the first log window."""
     config = config_path(arm, preset)
     argv = [str(BIN / "lerobot-train"), f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}",
-            f"--dataset.video_backend=frame_cache", f"--steps={steps}", f"--log_freq={log_every}",
+            "--dataset.video_backend=frame_cache", f"--steps={steps}", f"--log_freq={log_every}",
             "--save_checkpoint=false", "--env_eval_freq=0", "--seed=1000", f"--output_dir={out}"]
     argv += ACT_FLAGS + [f"--batch_size={batch or 8}"] if config is None else [f"--config_path={config}"]
     argv += EXTRA.get(arm, [])

@@ -15,8 +15,8 @@ So the cache returns the pixels lerobot's decoder returns (``tests/test_frame_ca
 
 * **Key**: the SHA-256 of the video file's bytes (and :data:`FORMAT`), so an edited or re-encoded
   video gets a new entry, and copies of a dataset share one.
-* **Where**: ``$LEROBOT_LANG_FRAME_CACHE``, else ``$XDG_CACHE_HOME/lerobot_lang/frames``, else
-  ``~/.cache/lerobot_lang/frames``. An entry is written to a temporary folder and renamed into place,
+* **Where**: ``$LEROBOT_LANG_FRAME_CACHE``, else ``$XDG_CACHE_HOME/lerobot-lang/frames``, else
+  ``~/.cache/lerobot-lang/frames``. An entry is written to a temporary folder and renamed into place,
   so a killed decode leaves no half entry; delete the folder to free the space.
 * **Size**: the decoded frames, ``frames × H × W × 3`` bytes (20 k frames of 128² are 0.98 GB).
 
@@ -52,7 +52,7 @@ def cache_dir() -> Path:
     if os.environ.get(ENV_VAR):
         return Path(os.environ[ENV_VAR])
     base = Path(os.environ["XDG_CACHE_HOME"]) if os.environ.get("XDG_CACHE_HOME") else Path.home() / ".cache"
-    return base / "lerobot_lang" / "frames"
+    return base / "lerobot-lang" / "frames"
 
 
 def video_key(video_path: Path) -> str:

@@ -1,4 +1,4 @@
-"""``lerobot-lang dagger``: DAgger rounds with the scripted expert (:mod:`lerobot_lang.dagger`)."""
+"""``lerobot-lang dagger``: DAgger rounds with the scripted expert (:mod:`dataset_builders.dagger`)."""
 
 from __future__ import annotations
 
@@ -53,7 +53,7 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lerobot_lang.dagger import DaggerConfig, run_dagger
+    from dataset_builders.dagger import DaggerConfig, run_dagger
 
     rows = run_dagger(DaggerConfig(**{f.name: getattr(args, f.name) for f in fields(DaggerConfig)}))
     print(f"{len(rows) - 1} DAgger round(s) done; OUT: {args.out}")

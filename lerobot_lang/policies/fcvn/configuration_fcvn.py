@@ -19,6 +19,7 @@ from lerobot_lang.policies.common.features import missing_detections_message, pi
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 CONDITIONINGS = ("language", "attention")
+BACKBONES = ("resnet18", "small")
 # Fig. 7 (attention): 1024 -> 512 -> 256 -> 128 -> 44, [. ; att 44] -> 32 -> 7.
 PAPER_ATTENTION_IMAGE_DIMS = (512, 256, 128, 44)
 PAPER_ATTENTION_HEAD_DIMS = (32,)
@@ -67,10 +68,14 @@ class FCVNConfig(PreTrainedConfig):
     """Camera feature to read (e.g. ``observation.images.top``); None takes the first image feature
     that is not a training-only ASOR stream (``<cam>_asor_*``)."""
     image_size: int = 128
-    """Square side the frames are resized to before ResNet-18 (paper 224, §4.4; see the docstring)."""
+    """Square side the frames are resized to before the trunk (paper 224, §4.4; see the docstring)."""
+    backbone: str = "resnet18"
+    """The image trunk: "resnet18" (the paper's, Fig. 7/8) or "small" (the CPU preset's four-conv
+    trunk, 128 features: ``configs/train/fcvn_tabletop_pick_cpu.yaml``)."""
     backbone_weights_path: str | None = None
     """Optional torchvision ResNet-18 state dict (e.g. ImageNet's ``resnet18-f37072fd.pth``), read
-    when a fresh policy is built. None: random initialisation (nothing is downloaded)."""
+    when a fresh policy is built (``backbone="resnet18"`` only). None: random initialisation (nothing
+    is downloaded)."""
     image_dims: list[int] | None = None
     """Dense widths after the 1024-d [f(t-1) ; f(t)] feature, before the concatenation. None: the
     paper's (Fig. 7: 512, 256, 128, 44; Fig. 8: 512, 300). For "attention" the last width must equal
@@ -111,8 +116,13 @@ class FCVNConfig(PreTrainedConfig):
         super().__post_init__()
         if self.conditioning not in CONDITIONINGS:
             raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {self.conditioning!r}")
-        if self.image_size < 32:
-            raise ValueError(f"image_size must be >= 32 (ResNet-18 downsamples 32x), got {self.image_size}")
+        if self.backbone not in BACKBONES:
+            raise ValueError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
+        if self.backbone_weights_path and self.backbone != "resnet18":
+            raise ValueError(f"backbone_weights_path is a ResNet-18 state dict; backbone is {self.backbone!r}")
+        low = 32 if self.backbone == "resnet18" else 16
+        if self.image_size < low:
+            raise ValueError(f"image_size must be >= {low} ({self.backbone} downsamples {low}x), got {self.image_size}")
 
     def get_optimizer_preset(self) -> AdamConfig:
         return AdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)

@@ -41,6 +41,8 @@ IMAGENET_STD = (0.229, 0.224, 0.225)
 class ResNetTrunk(nn.Module):
     """torchvision ResNet-18 without its classifier (Fig. 7: ``children()[:-1]``): (N, 3, H, W) in [0, 1] -> (N, 512)."""
 
+    features = RESNET_FEATURES
+
     def __init__(self, image_size: int):
         super().__init__()
         self.body = _without_classifier(resnet18(weights=None))
@@ -59,6 +61,35 @@ class ResNetTrunk(nn.Module):
         if images.shape[-2:] != (side, side):
             images = F.interpolate(images, size=(side, side), mode="bilinear", align_corners=False)
         return self.body((images - self.mean) / self.std).flatten(1)
+
+
+SMALL_WIDTHS = (16, 32, 64, 128)
+
+
+class SmallConvTrunk(nn.Module):
+    """The CPU preset's trunk (``backbone="small"``): four 3x3 stride-2 convs (16-32-64-128, BatchNorm,
+    ReLU) and a global average pool: (N, 3, H, W) in [0, 1] -> (N, 128), about 1/60 of ResNet-18's
+    multiply-adds at the same input size. Not the paper's: a size for training on one CPU core."""
+
+    features = SMALL_WIDTHS[-1]
+
+    def __init__(self, image_size: int):
+        super().__init__()
+        layers, channels = [], 3
+        for width in SMALL_WIDTHS:
+            layers += [nn.Conv2d(channels, width, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(width), nn.ReLU()]
+            channels = width
+        self.body = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1))
+        self.image_size = image_size
+
+    def forward(self, images: Tensor) -> Tensor:
+        side = self.image_size
+        if images.shape[-2:] != (side, side):
+            images = F.interpolate(images, size=(side, side), mode="bilinear", align_corners=False)
+        return self.body(images * 2 - 1).flatten(1)
+
+
+TRUNKS = {"resnet18": ResNetTrunk, "small": SmallConvTrunk}
 
 
 def _without_classifier(net: nn.Module) -> nn.Sequential:
@@ -108,9 +139,9 @@ class FCVNModel(nn.Module):
     def __init__(self, config: FCVNConfig):
         super().__init__()
         self.conditioning = config.conditioning
-        self.trunk = ResNetTrunk(config.image_size)
+        self.trunk = TRUNKS[config.backbone](config.image_size)
         image = config.image_widths
-        self.image_mlp = dense_stack([2 * RESNET_FEATURES, *image], relu_last=True)
+        self.image_mlp = dense_stack([2 * self.trunk.features, *image], relu_last=True)
         if config.conditioning == "language":
             self.sentence = AveragedWordEmbedding(config.max_tokens)
             self.language_dense = nn.Sequential(nn.Linear(self.sentence.dim, config.language_feature_dim), nn.ReLU())
