@@ -8,10 +8,12 @@ its ``augment asor-clutter`` copy), frames read through the decoded-frame cache
 training item of lerobot's sampler: one frame (with its delta frames: FCVN's t-1, the VAE-GAN
 family's window of ``sequence_length`` frames).
 
-    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_train_samples.py [--preset cpu|paper|both] [--arms fcvn_attention,act]
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_train_samples.py [--preset cpu|default|both] [--arms fcvn_attention,act]
 
-Arms read their config from ``configs/train/<type>_tabletop_pick.yaml`` (the CPU preset; ``--preset
-paper``: the papers' sizes, ``configs/train/<type>_tabletop_pick_paper.yaml``). Prints one JSON line per arm and
+Arms read their config from ``configs/train/<type>_tabletop_pick_cpu.yaml`` (the CPU preset; ``--preset
+default``: ``configs/train/<type>_tabletop_pick.yaml``, the sizes before the presets). The dataset is
+built at 64x64 (the presets' size; the default FCVN resizes to its 128, the default VAE-GAN family
+trains at 64x64). Prints one JSON line per arm and
 a Markdown table at the end.
 """
 
@@ -42,7 +44,7 @@ LOG = re.compile(r"step:\S+ .*?updt_s:(?P<updt>[\d.]+) data_s:(?P<data>[\d.]+)")
 def config_path(arm: str, preset: str) -> Path | None:
     if arm == "act":
         return None
-    suffix = {"cpu": "", "paper": "_paper"}[preset]
+    suffix = {"cpu": "_cpu", "default": ""}[preset]
     return REPO / "configs" / "train" / f"{CONFIG_TYPE.get(arm, arm)}_tabletop_pick{suffix}.yaml"
 
 
@@ -82,6 +84,8 @@ def _config_batch(config: Path | None) -> int:
 
 def build_data(root: Path, episodes: int, side: int) -> tuple[Path, Path]:
     data, asor = root / f"pick_{side}", root / f"pick_{side}_asor"
+    if (asor / "meta" / "info.json").is_file():  # kept by an earlier --keep run
+        return data, asor
     lerobot_lang = str(BIN / "lerobot-lang")
     subprocess.run([lerobot_lang, "build", "sim", "--task", "pick", "--episodes", str(episodes), "--seed", "0",
                     "--out", str(data), "--camera-size", f"{side}x{side}"], check=True, capture_output=True)
@@ -92,7 +96,7 @@ def build_data(root: Path, episodes: int, side: int) -> tuple[Path, Path]:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--preset", choices=("cpu", "paper", "both"), default="cpu")
+    parser.add_argument("--preset", choices=("cpu", "default", "both"), default="cpu")
     parser.add_argument("--arms", default=",".join(ARMS))
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--steps", type=int, default=60)
@@ -100,7 +104,7 @@ def main() -> None:
     parser.add_argument("--batch-size", type=int, default=None, help="override every arm's batch size")
     parser.add_argument("--keep", type=Path, default=None, help="build the datasets here and keep them")
     args = parser.parse_args()
-    presets = ("cpu", "paper") if args.preset == "both" else (args.preset,)
+    presets = ("cpu", "default") if args.preset == "both" else (args.preset,)
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         os.environ.setdefault("LEROBOT_LANG_FRAME_CACHE", str(Path(tmp) / "frame_cache"))
@@ -108,7 +112,7 @@ def main() -> None:
         built: dict[int, tuple[Path, Path]] = {}
         for preset in presets:
             for arm in args.arms.split(","):
-                side = 128 if preset == "paper" else 64
+                side = 64
                 if side not in built:
                     built[side] = build_data(root, args.episodes, side)
                 data = built[side][1] if arm in ASOR_DATA else built[side][0]

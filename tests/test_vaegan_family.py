@@ -132,6 +132,21 @@ def test_sentence_resolves_to_the_target_class_and_its_box():
 # ---------------------------------------------------------------------------------------- training
 
 
+@pytest.mark.parametrize("policy_type", TYPES)
+def test_image_size_resizes_the_frames_for_the_networks_in_training_and_at_inference(policy_type):
+    policy = make_policy(policy_type, image_size=16)  # the dataset's frames are 32x32
+    assert policy.config.image_shape == (3, 16, 16)
+    policy.train()
+    loss, _ = policy.forward(training_batch())
+    loss.backward()
+    assert np.isfinite(loss.item())
+    policy.eval()
+    policy.reset()
+    assert policy.select_action(observation()).shape == (1, 7)
+    with pytest.raises(ValueError, match="image_size must be a multiple of 16"):
+        make_policy(policy_type, image_size=24)
+
+
 @pytest.mark.parametrize("policy_type", [*TYPES, "tfa_learned"])
 def test_forward_steps_the_private_discriminator_and_leaves_the_rest_to_lerobot(policy_type):
     learned = policy_type == "tfa_learned"

@@ -67,6 +67,10 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     without detections; sizes the discriminator's and the attention's shape/colour heads."""
 
     # Visual network.
+    image_size: int | None = None
+    """Square side (a multiple of 16) the camera frames are resized to (bilinear) before the networks, in
+    training and at inference; None keeps the dataset's size. The CPU presets use 32
+    (``configs/train/<type>_tabletop_pick_cpu.yaml``); the authors' frames are 128x128."""
     latent_dim: int = 64
     """d_z, the primary latent encoding (ASOR/Pay-Attention 64; [56] used 256)."""
     widths: tuple[int, int, int, int] = (16, 32, 64, 64)
@@ -171,6 +175,9 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
         camera = self.input_features[self.camera_key]
         if camera.type != FeatureType.VISUAL or len(camera.shape) != 3 or camera.shape[1] % 16 or camera.shape[2] % 16:
             raise ValueError(f"{self.camera_key} must be a (C, H, W) image with H, W divisible by 16, got {camera.shape}")
+        if self.image_size is not None and (not isinstance(self.image_size, int) or self.image_size < 16
+                                            or self.image_size % 16):
+            raise ValueError(f"image_size must be a multiple of 16 (four stride-2 levels), got {self.image_size!r}")
         for key in map(self.stream_key, self.training_streams):
             if key not in self.input_features or self.input_features[key].shape != camera.shape:
                 raise ValueError(f"{self.type} trains on {key} with the shape of {self.camera_key} {camera.shape} "
@@ -224,7 +231,9 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
 
     @property
     def image_shape(self) -> tuple[int, int, int]:
-        return tuple(self.input_features[self.camera_key].shape)
+        """(C, H, W) of the frames the networks see: the dataset's, or ``image_size`` square."""
+        channels, height, width = self.input_features[self.camera_key].shape
+        return (channels, self.image_size, self.image_size) if self.image_size else (channels, height, width)
 
     @property
     def state_dim(self) -> int:

@@ -129,7 +129,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         task = self._inference_task(batch)
         if self._steps % self.config.memory_reset_every == 0:
             self._memory = None
-        mu, _ = self.encode(batch[self.config.camera_key], task)
+        mu, _ = self.encode(self._network_frames(batch[self.config.camera_key]), task)
         inputs = self._motor_inputs(mu[:, None], task, batch[OBS_STATE][:, None])
         logit_pi, means, _, self._memory = self.motor(inputs, self._memory)
         self._steps += 1
@@ -151,7 +151,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         if self.config.task_code == "parse":
             objects = batch[OBS_OBJECTS].reshape(-1, batch[OBS_OBJECTS].shape[-1] // OBJECT_ROW_DIM, OBJECT_ROW_DIM)
         keys = [self.config.camera_key, *map(self.config.stream_key, self.config.training_streams)]
-        frames = {key: batch[key].reshape(-1, *self.config.image_shape) for key in keys}
+        frames = {key: self._network_frames(batch[key]) for key in keys}
         visual = self.visual_pass(frames, frame_task, frame_ids, labels, objects)
 
         metrics = {}
@@ -216,6 +216,15 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     def _sentences(batch: dict) -> list[str]:
         tasks = batch["task"]
         return [tasks] if isinstance(tasks, str) else list(tasks)
+
+    def _network_frames(self, images: torch.Tensor) -> torch.Tensor:
+        """(N, C, H, W) frames as the networks take them: every leading axis flattened, resized to
+        ``config.image_shape`` where the dataset's frames differ."""
+        images = images.reshape(-1, *images.shape[-3:])
+        size = self.config.image_shape[1:]
+        if tuple(images.shape[-2:]) != size:
+            images = F.interpolate(images, size=size, mode="bilinear", align_corners=False)
+        return images
 
     def _sequence_length(self, batch: dict) -> int:
         return batch[self.config.camera_key].shape[1] if batch[self.config.camera_key].ndim == 5 else 1

@@ -1,0 +1,40 @@
+# CPU preset of asor_ea (issue 15, item 3): frames resized to 32x32 inside the policy (image_size: 32),
+# conv widths 16-32-64-64, windows of 4 frames, 16 windows a step; the authors' frames are 128x128
+# with widths 128-...-1024 (see asor_ea_tabletop_pick.yaml). Frames through the decoded-frame cache.
+#   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
+#   lerobot-lang augment asor-clutter --root data/tabletop_pick_64 --out data/tabletop_pick_64_asor --sprites sim
+#   lerobot-train --config_path configs/train/asor_ea_tabletop_pick_cpu.yaml
+dataset:
+  repo_id: local/tabletop_pick_64_asor
+  root: data/tabletop_pick_64_asor
+  video_backend: frame_cache
+policy:
+  type: asor_ea
+  device: cpu
+  push_to_hub: false
+  camera_key: observation.images.top
+  image_size: 32
+  latent_dim: 64
+  widths: [16, 32, 64, 64]
+  sequence_length: 4
+  optimizer_lr: 0.0003
+  discriminator_lr: 0.0003
+  attention_grid: 16        # 16x16 map (64x64 frames -> features at 16x16)
+  attention_threshold: 0.5  # t of eq 5.10
+env:
+  type: lang_tabletop
+  task: pick
+  observation_height: 64
+  observation_width: 64
+eval:
+  n_episodes: 10
+  batch_size: 1
+  use_async_envs: false
+env_eval_freq: 100000
+steps: 20000
+batch_size: 16
+num_workers: 0
+save_freq: 5000
+log_freq: 100
+seed: 1000
+output_dir: outputs/train/asor_ea_tabletop_pick_cpu
