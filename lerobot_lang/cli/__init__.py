@@ -25,10 +25,9 @@ def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lerobot-lang`` console script."""
     parser = build_parser()
     args = parser.parse_args(argv)
-    from lerobot_lang import frame_cache, video_backend
+    from lerobot_lang import video_backend
 
     video_backend.install()
-    frame_cache.install()
     try:
         return args.run(args)
     except (InputError, Failure) as error:
