@@ -137,7 +137,7 @@ def run_dagger(cfg: DaggerConfig, log=print) -> list[dict]:
         rows.append({"round": round_, "beta": beta, "checkpoint": str(checkpoint), "dataset": str(dataset),
                      "rollout_success": float(np.mean([r.success for r in records])),
                      "policy_step_share": _policy_share(records),
-                     "episodes": sum(1 for _ in _episode_lengths(dataset)),
+                     "episodes": _episode_count(dataset),
                      "eval_success": _evaluate(cfg, build, checkpoint, folder / "bench")})
         _publish_copy(dataset, cfg.out)
         _save_progress(cfg, rows)
@@ -167,7 +167,7 @@ def _start_or_resume(cfg: DaggerConfig) -> list[dict]:
 def _round_zero(cfg: DaggerConfig, build: dict) -> dict:
     return {"round": 0, "beta": None, "checkpoint": str(cfg.policy), "dataset": str(cfg.root),
             "rollout_success": None, "policy_step_share": None,
-            "episodes": sum(1 for _ in _episode_lengths(cfg.root)),
+            "episodes": _episode_count(cfg.root),
             "eval_success": _evaluate(cfg, build, cfg.policy, cfg.work / "round_0" / "bench")}
 
 
@@ -279,10 +279,10 @@ def _policy_share(records: list) -> float:
     return float(np.mean(actors == ACTOR_POLICY))
 
 
-def _episode_lengths(root: Path):
+def _episode_count(root: Path) -> int:
     from lerobot_lang.sidecar import read_episode_entries
 
-    return (entry["length"] for entry in read_episode_entries(root))
+    return len(read_episode_entries(root))
 
 
 def _publish_copy(dataset: Path, out: Path) -> None:

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from dataset_builders.sim import build_sim
 from dataset_builders.dagger import DaggerConfig, DaggerInputError, run_dagger
+from dataset_builders.sim import build_sim
 from lerobot_lang.envs.episode import ACTOR_EXPERT, ACTOR_FEATURE, ACTOR_POLICY
 from lerobot_lang.envs.rollout import collect_episode
 
