@@ -4,9 +4,11 @@
 # demo's scene from its expert seed (--env.scene_seeds, read from the dataset's sidecar), through
 # `lerobot-lang bench lp` (its eval seeds 100000.. map to scene_seeds[0..DEMOS-1]). In a deterministic
 # sim a correct imitation learner replays its own demos: goal >= 9 of 10 for every type, with
-# <= MINUTES of one core of training each.
+# <= MINUTES of one core of training each. Image policies train in their CPU presets
+# (configs/train/<type>_tabletop_pick_cpu.yaml), frames through the decoded-frame cache.
 #   OUT=outputs/memorise MINUTES=10 bash benchmarks/memorise_replay.sh
-# Knobs: DEMOS (10), MINUTES (10 per type), SIDE (64: camera side), ARMS (default: all nine).
+# Knobs: DEMOS (10), MINUTES (10 per type), SIDE (64: camera side), ARMS (default: all nine),
+# EXTRA (more lerobot-train flags for every arm, e.g. EXTRA="--policy.optimizer_lr=0.001").
 # One process at a time (OMP_NUM_THREADS=1). Writes $OUT/results.md and $OUT/results.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -30,20 +32,20 @@ train() {  # arm, dataset, lerobot-train flags...
   rm -rf "$OUT/train/$arm"
   # time-boxed: lerobot-train saves every 100 steps and is stopped after MINUTES; the last save is scored
   timeout $((MINUTES * 60)) $BIN/lerobot-train "$@" --dataset.repo_id="local/$(basename "$data")" --dataset.root="$data" \
-    --dataset.video_backend=pyav --steps=1000000 --save_freq=100 --log_freq=50 --env_eval_freq=0 --seed=1000 \
-    --output_dir="$OUT/train/$arm" > "$OUT/logs/train_$arm.log" 2>&1 || true
+    --dataset.video_backend=frame_cache --steps=1000000 --save_freq=100 --log_freq=50 --env_eval_freq=0 --seed=1000 \
+    ${EXTRA:-} --output_dir="$OUT/train/$arm" > "$OUT/logs/train_$arm.log" 2>&1 || true
 }
 
 for arm in $ARMS; do
   case $arm in
     languagepolicies) train "$arm" "$DATA" --config_path configs/train/lp_tabletop_pick.yaml ;;
-    fcvn_language) train "$arm" "$DATA" --config_path configs/train/fcvn_tabletop_pick.yaml --policy.conditioning=language --policy.image_size="$SIDE" ;;
-    fcvn_attention) train "$arm" "$DATA" --config_path configs/train/fcvn_tabletop_pick.yaml --policy.conditioning=attention --policy.image_size="$SIDE" ;;
-    vaegan_mdn) train "$arm" "$DATA" --config_path configs/train/vaegan_mdn_tabletop_pick.yaml ;;
-    tfa) train "$arm" "$DATA" --config_path configs/train/tfa_tabletop_pick.yaml ;;
-    rvlnbert) train "$arm" "$DATA" --config_path configs/train/rvlnbert_tabletop_pick.yaml ;;
-    asor_ia) train "$arm" "$ASOR" --config_path configs/train/asor_ia_tabletop_pick.yaml ;;
-    asor_ea) train "$arm" "$ASOR" --config_path configs/train/asor_ea_tabletop_pick.yaml ;;
+    fcvn_language) train "$arm" "$DATA" --config_path configs/train/fcvn_tabletop_pick_cpu.yaml --policy.conditioning=language ;;
+    fcvn_attention) train "$arm" "$DATA" --config_path configs/train/fcvn_tabletop_pick_cpu.yaml --policy.conditioning=attention ;;
+    vaegan_mdn) train "$arm" "$DATA" --config_path configs/train/vaegan_mdn_tabletop_pick_cpu.yaml ;;
+    tfa) train "$arm" "$DATA" --config_path configs/train/tfa_tabletop_pick_cpu.yaml ;;
+    rvlnbert) train "$arm" "$DATA" --config_path configs/train/rvlnbert_tabletop_pick_cpu.yaml ;;
+    asor_ia) train "$arm" "$ASOR" --config_path configs/train/asor_ia_tabletop_pick_cpu.yaml ;;
+    asor_ea) train "$arm" "$ASOR" --config_path configs/train/asor_ea_tabletop_pick_cpu.yaml ;;
     act) train "$arm" "$DATA" --policy.type=act --policy.pretrained_backbone_weights=null --policy.device=cpu \
       --policy.push_to_hub=false --batch_size=8 --num_workers=0 ;;
     *) echo "unknown arm $arm" >&2; exit 2 ;;

@@ -143,6 +143,16 @@ def test_previous_frame_is_kept_across_calls_and_reset_forgets_it(conditioning):
     assert torch.allclose(policy.select_action(observation(c)), expected("c", "c"), atol=1e-6)
 
 
+
+@pytest.mark.parametrize("conditioning", ["language", "attention"])
+def test_residual_action_adds_the_output_to_the_current_joints(conditioning):
+    absolute, residual = make_policy(conditioning=conditioning), make_policy(conditioning=conditioning, residual_action=True)
+    image, = frames(1)
+    obs = observation(image)
+    assert torch.allclose(residual.select_action(obs), absolute.select_action(obs) + obs[OBS_STATE], atol=1e-6)
+    with pytest.raises(ValueError, match="residual_action=true"):
+        make_policy(conditioning=conditioning, residual_action=True, shared_state_action_range=False)
+
 @pytest.mark.parametrize("conditioning", ["language", "attention"])
 def test_only_the_sentence_changes_the_action(conditioning):
     policy = make_policy(conditioning=conditioning)

@@ -227,3 +227,18 @@ def test_a2c_cli_help_and_one_line_errors(tmp_path):
                             capture_output=True, text=True, cwd=REPO)
     assert result.returncode == 2 and "config.json: field 'type' is 'act'" in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_residual_action_adds_the_predicted_change_to_the_current_joints():
+    policy = make_policy()
+    assert policy.config.residual_action is True  # state and action: the same 7 joints, one shared range
+    torch.nn.init.zeros_(policy.model.action_head[-1].weight)
+    torch.nn.init.zeros_(policy.model.action_head[-1].bias)
+    state = torch.linspace(-0.3, 0.6, 7)
+    assert torch.allclose(policy.select_action(observation(state=state)), state[None])
+    absolute = make_policy(residual_action=False)
+    torch.nn.init.zeros_(absolute.model.action_head[-1].weight)
+    torch.nn.init.zeros_(absolute.model.action_head[-1].bias)
+    assert torch.equal(absolute.select_action(observation(state=state)), torch.zeros(1, 7))
+    with pytest.raises(ValueError, match="residual_action=true"):
+        make_policy(residual_action=True, shared_state_action_range=False)

@@ -19,7 +19,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_lang.policies.asor_ea import AsorEAConfig, AsorEAPolicy
 from lerobot_lang.policies.asor_ia import AsorIAConfig, AsorIAPolicy
 from lerobot_lang.policies.common.vaegan.losses import class_loss, mdn_mode, mdn_nll
-from lerobot_lang.policies.common.vaegan.networks import TaskAttention, apply_attention, threshold_attention
+from lerobot_lang.policies.common.vaegan.networks import MotorMDN, TaskAttention, apply_attention, threshold_attention
 from lerobot_lang.policies.common.vaegan.task_codes import (
     N_CLASSES,
     N_COLOURS,
@@ -104,6 +104,31 @@ def test_mdn_nll_matches_a_hand_computed_mixture():
     assert torch.equal(mdn_mode(logit_pi, mu), mu[0])
     assert torch.equal(mdn_mode(torch.tensor([[0.0, 1.0]]), mu[None]), mu[1:])
 
+
+
+def test_diagonal_mdn_nll_matches_a_hand_computed_mixture_and_the_isotropic_case():
+    logit_pi = torch.tensor([0.3, -0.2])
+    mu = torch.tensor([[0.0, 1.0], [2.0, -1.0]])
+    sigma = torch.tensor([[0.5, 0.1], [2.0, 0.3]])
+    y = torch.tensor([0.4, 0.2])
+    pi = np.exp([0.3, -0.2]) / np.exp([0.3, -0.2]).sum()
+
+    def gauss(x, m, s):
+        return math.exp(-((x - m) ** 2) / (2 * s * s)) / math.sqrt(2 * math.pi * s * s)
+
+    density = sum(pi[k] * gauss(0.4, mu[k, 0].item(), sigma[k, 0].item()) * gauss(0.2, mu[k, 1].item(), sigma[k, 1].item())
+                  for k in range(2))
+    assert mdn_nll(logit_pi, mu, sigma, y).item() == pytest.approx(-math.log(density), rel=1e-5)
+    same = torch.tensor([0.5, 2.0])
+    assert mdn_nll(logit_pi, mu, same[:, None].expand(2, 2), y).item() == pytest.approx(mdn_nll(logit_pi, mu, same, y).item())
+
+
+def test_motor_mdn_gives_one_sigma_per_output_when_diagonal():
+    x = torch.randn(3, 4, 10)
+    logit_pi, mu, sigma, _ = MotorMDN(10, 16, 5, 7, diagonal=True)(x)
+    assert logit_pi.shape == (3, 4, 5) and mu.shape == (3, 4, 5, 7) and sigma.shape == (3, 4, 5, 7)
+    assert MotorMDN(10, 16, 5, 7)(x)[2].shape == (3, 4, 5)
+    assert (sigma > 0).all()
 
 def test_attention_threshold_zeroes_everything_at_or_below_t():
     p = torch.tensor([[[[0.1, 0.5, 0.49], [0.51, 0.75, 1.0]]]])

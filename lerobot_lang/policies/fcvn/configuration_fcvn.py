@@ -58,6 +58,12 @@ class FCVNConfig(PreTrainedConfig):
     is built from a dataset, True when ``observation.state`` and ``action`` name the same joints in
     the same order (the dataset's feature names), and saved in config.json."""
 
+    residual_action: bool = False
+    """Our addition (not Deb's): the network predicts the next command's change from the current
+    normalised joints ``observation.state`` (action = q_t + output) instead of the command itself, so
+    the joints need not be read off the pixels exactly. Needs the state to hold the action's joints
+    with one shared min-max range (lang_tabletop's do). The CPU preset turns it on."""
+
     conditioning: str = "attention"
     """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a
     dense layer to ``language_feature_dim``; it needs only a camera, the state and the task (any
@@ -144,6 +150,12 @@ class FCVNConfig(PreTrainedConfig):
         objects = self.input_features.get(OBS_OBJECTS)
         if objects is not None and (problem := objects_shape_problem(objects.shape)):
             raise ValueError(problem)
+        if self.residual_action:
+            state = self.input_features.get(OBS_STATE)
+            if state is None or state.shape[0] < self.action_dim or not resolve_shared_range(self):
+                raise ValueError("residual_action=true adds the predicted change to the normalised joints: it needs "
+                                 f"{OBS_STATE!r} to hold the action's joints with one shared min-max range; set "
+                                 "--policy.residual_action=false")
         if self.conditioning == "attention":
             if objects is None:  # LP's attention attends over detection rows: say what to do (one line)
                 raise ValueError(missing_detections_message("fcvn --policy.conditioning=attention"))

@@ -230,7 +230,13 @@ class FCVNPolicy(PreTrainedPolicy):
             self.last_attention = None if logits is None else torch.softmax(logits, dim=-1)
         previous = current if self._previous is None else self._previous
         self._previous = current
-        return self.model.act(previous, current, self._condition)[:, None]
+        return self._command(self.model.act(previous, current, self._condition), batch.get(OBS_STATE))[:, None]
+
+    def _command(self, output: Tensor, state: Tensor | None) -> Tensor:
+        """The network's output as the next command: itself, or the change from the joints (residual_action)."""
+        if not self.config.residual_action:
+            return output
+        return output + state[..., : output.shape[-1]]
 
     def _first_frame_condition(self, batch: dict, batch_size: int) -> tuple[Tensor, Tensor | None]:
         tasks = batch_tasks(batch, batch_size)
@@ -253,7 +259,9 @@ class FCVNPolicy(PreTrainedPolicy):
         else:
             condition, attention_loss = self._episode_attention(batch["episode_index"], tasks)
             info["attention_loss"] = attention_loss.detach().mean().item()
-        prediction = self.model.act(features[:, 0], features[:, 1], condition)
+        state = batch.get(OBS_STATE)
+        current_state = state[:, -1] if state is not None and state.ndim == 3 else state  # q_t of (t-1, t)
+        prediction = self._command(self.model.act(features[:, 0], features[:, 1], condition), current_state)
         mse = ((prediction - batch[ACTION]) ** 2).mean(-1)
         info["mse_loss"] = mse.detach().mean().item()
         total = mse + self._attention_weight() * attention_loss

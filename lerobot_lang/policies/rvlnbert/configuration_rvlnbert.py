@@ -51,6 +51,13 @@ class RVLNBertConfig(PreTrainedConfig):
     is built from a dataset, True when ``observation.state`` and ``action`` name the same joints in
     the same order (the dataset's feature names), and saved in config.json."""
 
+    residual_action: bool | None = False
+    """Our addition: the action head predicts the next command's change from the current normalised
+    joints (action = q_t + head(s_t)) instead of the command itself, so the joints need not pass
+    through the state token's tanh and LayerNorms to come out exact. Needs the state and the action
+    to share one min-max range (lang_tabletop does). None: True exactly when they do, resolved when
+    the policy is built and saved in config.json."""
+
     n_steps: int = 8
     """Training window (truncated BPTT length). VLN-BERT trains on whole episodes of <= 15 actions."""
 

@@ -194,6 +194,7 @@ class RVLNBertModel(nn.Module):
         self.state_update = nn.Linear(2 * d, d)
         self.state_norm = nn.LayerNorm(d)
         self.action_head = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, config.action_dim))
+        self.residual_action = bool(config.residual_action)
 
     def encode(self, sentences: list[str]) -> Language:
         return self.language(sentences)
@@ -223,7 +224,23 @@ class RVLNBertModel(nn.Module):
         matched = self.match_norm(att_language * att_visual)
         new_state = self.state_norm(self.state_update(torch.cat([x[:, 0], matched], dim=-1)))
         n_objects = 0 if objects is None else objects.shape[1]
-        return StepOutput(new_state, self.action_head(new_state), visual_scores[:, :n_objects], object_valid)
+        action = self.action_head(new_state)
+        if self.residual_action:  # the change from the current joints (config.residual_action)
+            action = action + joints[:, : action.shape[-1]]
+        return StepOutput(new_state, action, visual_scores[:, :n_objects], object_valid)
+
+
+def resolve_residual_action(config: RVLNBertConfig) -> None:
+    """Decide ``config.residual_action`` when it is None: True exactly when state and action share one
+    range and the state holds the action's joints (state + change is then the next command)."""
+    shared = resolve_shared_range(config)
+    fits = config.state_dim >= config.action_dim
+    if config.residual_action is None:
+        config.residual_action = shared and fits
+    elif config.residual_action and not (shared and fits):
+        raise ValueError("residual_action=true adds the predicted change to the normalised joints: it needs "
+                         "observation.state to hold the action's joints with one shared min-max range; set "
+                         "--policy.residual_action=false")
 
 
 def target_loss(logits: Tensor, valid: Tensor, slots: Tensor) -> Tensor:
@@ -246,6 +263,7 @@ class RVLNBertPolicy(PreTrainedPolicy):
         super().__init__(config)
         config.validate_features()
         self.config = config
+        resolve_residual_action(config)
         self.model = RVLNBertModel(config)
         # each training episode's first frame, for its target row (None for inference or without detections)
         self.episodes = None

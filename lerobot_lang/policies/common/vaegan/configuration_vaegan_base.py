@@ -83,6 +83,9 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     """LSTM width of each of the 3 layers (ASOR code 100; its README says 64)."""
     mdn_components: int = 20
     """K Gaussians of the MDN (TFA chapter: 20; the code uses 10 to train and 20 on the robot)."""
+    mdn_sigma: str = "isotropic"
+    """Each Gaussian's covariance: "isotropic" (one sigma over all outputs, the authors') or "diagonal"
+    (one sigma per output, so the gripper's open/close jumps do not set the arm joints' sigma)."""
     motor_uses_state: bool = True
     """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
     proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
@@ -129,6 +132,8 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
 
     def __post_init__(self):
         super().__post_init__()
+        if self.mdn_sigma not in ("isotropic", "diagonal"):
+            raise ValueError(f"mdn_sigma must be 'isotropic' or 'diagonal', got {self.mdn_sigma!r}")
         if self.sequence_length < 1 or self.memory_reset_every < 1:
             raise ValueError("sequence_length and memory_reset_every must be >= 1")
         if self.n_obs_steps != 1:

@@ -11,15 +11,20 @@ from torch import nn
 
 
 def mdn_nll(logit_pi: torch.Tensor, mu: torch.Tensor, sigma: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
-    """-log sum_i alpha_i N(J; mu_i, sigma_i^2 I) (eq 4.9), per leading index.
+    """-log sum_i alpha_i N(J; mu_i, Sigma_i) (eq 4.9), per leading index.
 
-    Shapes: logit_pi (..., K), mu (..., K, D), sigma (..., K), target (..., D). The authors' code
-    normalises with (D/2) log(2 pi sigma) instead of log(2 pi sigma^2) (§3.3, a quirk); this is the
-    true mixture density of eq 4.9.
+    Shapes: logit_pi (..., K), mu (..., K, D), target (..., D), sigma (..., K) for the authors'
+    isotropic Sigma_i = sigma_i^2 I, or (..., K, D) for a diagonal one. The authors' code normalises
+    with (D/2) log(2 pi sigma) instead of log(2 pi sigma^2) (§3.3, a quirk); this is the true mixture
+    density of eq 4.9.
     """
     dim = target.shape[-1]
-    squared = ((target.unsqueeze(-2) - mu) ** 2).sum(-1)
-    log_gauss = -0.5 * squared / sigma**2 - dim * torch.log(sigma) - 0.5 * dim * math.log(2 * math.pi)
+    if sigma.ndim == mu.ndim:  # diagonal
+        scaled = ((target.unsqueeze(-2) - mu) / sigma) ** 2
+        log_gauss = -0.5 * scaled.sum(-1) - torch.log(sigma).sum(-1) - 0.5 * dim * math.log(2 * math.pi)
+    else:
+        squared = ((target.unsqueeze(-2) - mu) ** 2).sum(-1)
+        log_gauss = -0.5 * squared / sigma**2 - dim * torch.log(sigma) - 0.5 * dim * math.log(2 * math.pi)
     return -torch.logsumexp(F.log_softmax(logit_pi, dim=-1) + log_gauss, dim=-1)
 
 

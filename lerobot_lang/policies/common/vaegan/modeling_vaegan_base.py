@@ -97,7 +97,8 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         self.generator = Generator(shape, widths, dz, self.n_generated_images)
         self.discriminator = Discriminator(shape, widths, *config.label_sizes)
         motor_inputs = dz + task_dim + (config.state_dim if config.motor_uses_state else 0)
-        self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components, config.action_dim)
+        self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components, config.action_dim,
+                              diagonal=config.mdn_sigma == "diagonal")
         self._discriminator_optimizer: torch.optim.Optimizer | None = None
         self.reset()
 

@@ -144,18 +144,21 @@ def apply_attention(image: torch.Tensor, attention: torch.Tensor) -> torch.Tenso
 
 
 class MotorMDN(nn.Module):
-    """3-layer LSTM with LayerNorm and skip connections, MDN head with K isotropic Gaussians (Fig. 4.4)."""
+    """3-layer LSTM with LayerNorm and skip connections, MDN head with K Gaussians (Fig. 4.4): isotropic
+    (one sigma per component, the authors') or ``diagonal`` (one sigma per component and output)."""
 
-    def __init__(self, input_dim: int, hidden: int, n_components: int, output_dim: int, n_layers: int = 3):
+    def __init__(self, input_dim: int, hidden: int, n_components: int, output_dim: int, n_layers: int = 3,
+                 diagonal: bool = False):
         super().__init__()
         self.n_components, self.output_dim = n_components, output_dim
+        self.sigma_dim = output_dim if diagonal else 1
         sizes = [input_dim] + [input_dim + hidden] * (n_layers - 1)
         self.norms = nn.ModuleList(nn.LayerNorm(size) for size in sizes)
         self.lstms = nn.ModuleList(nn.LSTM(size, hidden, batch_first=True) for size in sizes)
-        self.head = nn.Linear(n_layers * hidden, n_components * (output_dim + 2))
+        self.head = nn.Linear(n_layers * hidden, n_components * (1 + output_dim + self.sigma_dim))
 
     def forward(self, x: torch.Tensor, memory: list | None = None):
-        """x (B, T, input_dim) -> (logit_pi (B,T,K), mu (B,T,K,D), sigma (B,T,K), new memory)."""
+        """x (B, T, input_dim) -> (logit_pi (B,T,K), mu (B,T,K,D), sigma (B,T,K) or diagonal (B,T,K,D), memory)."""
         outputs, new_memory = [], []
         for i, (norm, lstm) in enumerate(zip(self.norms, self.lstms, strict=True)):
             layer_input = x if i == 0 else torch.cat([x, outputs[-1]], dim=-1)
@@ -164,5 +167,8 @@ class MotorMDN(nn.Module):
             new_memory.append(state)
         params = self.head(torch.cat(outputs, dim=-1))
         k, d = self.n_components, self.output_dim
-        logit_pi, mu, sigma = params.split([k, k * d, k], dim=-1)
-        return logit_pi, mu.unflatten(-1, (k, d)), F.softplus(sigma) + 1e-3, new_memory
+        logit_pi, mu, sigma = params.split([k, k * d, k * self.sigma_dim], dim=-1)
+        sigma = F.softplus(sigma) + 1e-3
+        if self.sigma_dim > 1:
+            sigma = sigma.unflatten(-1, (k, self.sigma_dim))
+        return logit_pi, mu.unflatten(-1, (k, d)), sigma, new_memory
