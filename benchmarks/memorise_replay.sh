@@ -8,19 +8,22 @@
 # (configs/train/<type>_tabletop_pick_cpu.yaml), frames through the decoded-frame cache.
 #   OUT=outputs/memorise MINUTES=10 bash benchmarks/memorise_replay.sh
 # Knobs: DEMOS (10), MINUTES (10 per type), SIDE (64: camera side), ARMS (default: all nine),
-# EXTRA (more lerobot-train flags for every arm, e.g. EXTRA="--policy.optimizer_lr=0.001").
+# EXTRA (more lerobot-train flags for every arm, e.g. EXTRA="--policy.optimizer_lr=0.001"),
+# STORAGE (png: lossless frames, the default, as the env renders them; video: lerobot's AV1 videos),
+# NOISE (0: clean demos; SIGMA: DART demos of the same kind, build sim --expert-noise SIGMA).
 # One process at a time (OMP_NUM_THREADS=1). Writes $OUT/results.md and $OUT/results.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export MUJOCO_GL=${MUJOCO_GL:-egl} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} HF_HUB_OFFLINE=1
 BIN=${BIN:-.venv/bin}
 OUT=${OUT:-outputs/memorise}
-DEMOS=${DEMOS:-10}; MINUTES=${MINUTES:-10}; SIDE=${SIDE:-64}
+DEMOS=${DEMOS:-10}; MINUTES=${MINUTES:-10}; SIDE=${SIDE:-64}; STORAGE=${STORAGE:-png}; NOISE=${NOISE:-0}
 ARMS=${ARMS:-"languagepolicies fcvn_language fcvn_attention vaegan_mdn tfa rvlnbert asor_ia asor_ea act"}
-DATA=$OUT/data/pick_$DEMOS; ASOR=$OUT/data/pick_${DEMOS}_asor
+DATA=$OUT/data/pick_${DEMOS}_${STORAGE}_noise$NOISE; ASOR=${DATA}_asor
 mkdir -p "$OUT/logs"
 
-[[ -d $DATA ]] || $BIN/lerobot-lang build sim --task pick --episodes "$DEMOS" --seed 0 --out "$DATA" --camera-size "${SIDE}x$SIDE"
+[[ -d $DATA ]] || $BIN/lerobot-lang build sim --task pick --episodes "$DEMOS" --seed 0 --out "$DATA" --camera-size "${SIDE}x$SIDE" \
+  --image-storage "$STORAGE" --expert-noise "$NOISE"
 [[ -d $ASOR ]] || $BIN/lerobot-lang augment asor-clutter --root "$DATA" --out "$ASOR" --sprites sim --seed 0
 SEEDS=$($BIN/python -c "import sys; from lerobot_lang.sidecar import read_episode_entries
 print('[' + ','.join(str(e['info']['expert_seed']) for e in read_episode_entries(sys.argv[1])) + ']')" "$DATA")
