@@ -1,6 +1,7 @@
 # CPU preset of asor_ia (issue 15, item 3): frames resized to 32x32 inside the policy (image_size: 32),
 # conv widths 16-32-64-64, windows of 4 frames, 16 windows a step; the authors' frames are 128x128
-# with widths 128-...-1024 (see asor_ia_tabletop_pick.yaml). Frames through the decoded-frame cache.
+# with widths 128-...-1024 (see asor_ia_tabletop_pick.yaml). Frames through the decoded-frame cache. The MDN's
+# Gaussians are diagonal (mdn_sigma), not the authors' isotropic ones.
 #   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
 #   lerobot-lang augment asor-clutter --root data/tabletop_pick_64 --out data/tabletop_pick_64_asor --sprites sim
 #   lerobot-train --config_path configs/train/asor_ia_tabletop_pick_cpu.yaml
@@ -17,6 +18,7 @@ policy:
   latent_dim: 64
   widths: [16, 32, 64, 64]
   sequence_length: 4
+  mdn_sigma: diagonal      # one sigma per joint (the authors': one per component; RESULTS.md, issue 15 memorise)
   optimizer_lr: 0.0003
   discriminator_lr: 0.0003
 env:

@@ -1,6 +1,7 @@
 # CPU preset of FCVN (issue 15, item 3): the four-conv trunk (backbone: small, 128 features) instead of
 # ResNet-18, frames resized to 64x64, 32 samples a step; the paper's sizes are fcvn_tabletop_pick.yaml with
-# --policy.image_size=224. Frames through the decoded-frame cache.
+# --policy.image_size=224. Frames through the decoded-frame cache. The network predicts
+# the next command's change from the joints (residual_action), not the command.
 #   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
 #   lerobot-train --config_path configs/train/fcvn_tabletop_pick_cpu.yaml
 dataset:
@@ -14,6 +15,7 @@ policy:
   conditioning: attention
   backbone: small
   image_size: 64
+  residual_action: true    # predict the change from the current joints (not Deb's; RESULTS.md, issue 15 memorise)
 env:
   type: lang_tabletop
   task: pick

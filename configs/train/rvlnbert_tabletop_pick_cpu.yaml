@@ -1,5 +1,6 @@
 # CPU preset of the recurrent VLN-BERT-style policy (issue 15, item 3): windows of 4 frames instead
-# of 8, 64 windows a step. Frames through the decoded-frame cache.
+# of 8, 32 windows a step, Adam 1e-3, the action as the change from the joints (residual_action).
+# Frames through the decoded-frame cache.
 #   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
 #   lerobot-train --config_path configs/train/rvlnbert_tabletop_pick_cpu.yaml
 dataset:
@@ -11,6 +12,8 @@ policy:
   device: cpu
   push_to_hub: false
   n_steps: 4
+  residual_action: true    # action = joints + predicted change (RESULTS.md, issue 15 memorise)
+  optimizer_lr: 0.001
 env:
   type: lang_tabletop
   task: pick
@@ -22,7 +25,7 @@ eval:
   use_async_envs: false
 env_eval_freq: 5000
 steps: 20000
-batch_size: 64
+batch_size: 32
 num_workers: 0
 save_freq: 5000
 log_freq: 100
