@@ -247,6 +247,16 @@ def test_training_on_lerobot_frame_pairs(tiny_dataset):
     assert losses[-1] < 0.7 * losses[0], losses
     assert policy.forward(batch, reduction="none")[0].shape == (4,)
 
+    # residual_action: the training target is the same command, reached as q_t (the pair's second state) + output
+    residual = make_policy(meta, conditioning="attention", residual_action=True).train()
+    with torch.no_grad():
+        features = residual.model.trunk(batch[CAMERA].flatten(0, 1)).view(4, 2, -1)
+        condition, _ = residual._episode_attention(batch["episode_index"], batch["task"])
+        output = residual.model.act(features[:, 0], features[:, 1], condition)
+        expected = (((output + batch[OBS_STATE][:, 1]) - batch[ACTION]) ** 2).mean(-1)
+        _, info = residual.forward(batch)
+    assert info["mse_loss"] == pytest.approx(expected.mean().item(), rel=1e-5)
+
 
 # ---------------------------------------------------------------------------------------- lerobot scripts
 
