@@ -230,8 +230,9 @@ def test_a2c_cli_help_and_one_line_errors(tmp_path):
 
 
 def test_residual_action_adds_the_predicted_change_to_the_current_joints():
-    policy = make_policy()
-    assert policy.config.residual_action is True  # state and action: the same 7 joints, one shared range
+    assert make_policy().config.residual_action is False  # the default: the command itself
+    policy = make_policy(residual_action=None)
+    assert policy.config.residual_action is True  # None: the same 7 joints, one shared range
     torch.nn.init.zeros_(policy.model.action_head[-1].weight)
     torch.nn.init.zeros_(policy.model.action_head[-1].bias)
     state = torch.linspace(-0.3, 0.6, 7)
@@ -242,3 +243,8 @@ def test_residual_action_adds_the_predicted_change_to_the_current_joints():
     assert torch.equal(absolute.select_action(observation(state=state)), torch.zeros(1, 7))
     with pytest.raises(ValueError, match="residual_action=true"):
         make_policy(residual_action=True, shared_state_action_range=False)
+    named = make_policy(residual_action=True, action_feature_names=["j1", "j2", "j3", "j4", "j5", "j6", "gripper"])
+    torch.nn.init.zeros_(named.model.action_head[-1].weight)
+    torch.nn.init.zeros_(named.model.action_head[-1].bias)
+    keep = torch.tensor([1.0] * 6 + [0.0])  # the gripper stays absolute (residual_exclude_joints)
+    assert torch.allclose(named.select_action(observation(state=state)), (state * keep)[None])

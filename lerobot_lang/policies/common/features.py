@@ -11,6 +11,8 @@ the image policies work from the first four alone and give the detection policie
 * :func:`resolve_shared_range`: whether ``observation.state`` and ``action`` share one min-max range
   (LanguagePolicies' rule), decided from the dataset's feature names (same names in the same order)
   and kept in the config (``shared_state_action_range``, saved in config.json);
+* :func:`residual_mask`: with a residual action head, which action dims are still predicted as the
+  command itself (a gripper's open / close), from the action's names as lerobot's relative actions do;
 * :func:`missing_detections_message`: the one-line error of a policy that needs ``observation.objects``.
 """
 
@@ -76,6 +78,17 @@ def resolve_shared_range(config: Any, dataset_features: Mapping[str, Mapping[str
             shared = state is not None and action is not None and tuple(state.shape) == tuple(action.shape)
         config.shared_state_action_range = bool(shared)
     return config.shared_state_action_range
+
+
+def residual_mask(action_dim: int, action_names: list[str] | None, exclude_joints: Iterable[str]) -> list[float]:
+    """Per action dim, 1.0 where a residual head adds the current joint value, 0.0 where it predicts the
+    command itself: lerobot's rule for relative actions (``RelativeActionsProcessorStep``, pi0.5's
+    ``relative_exclude_joints``): a dim whose name contains one of ``exclude_joints`` (case-insensitive)
+    stays absolute; without names every dim is residual."""
+    tokens = [str(token).lower() for token in exclude_joints if token]
+    names = [str(name).lower() for name in (action_names or [])][:action_dim]
+    mask = [0.0 if any(token in name for token in tokens) else 1.0 for name in names]
+    return mask + [1.0] * (action_dim - len(mask))
 
 
 def missing_detections_message(what: str) -> str:
