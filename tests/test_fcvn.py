@@ -152,10 +152,11 @@ def test_residual_action_adds_the_output_to_the_current_joints(conditioning):
     assert torch.allclose(residual.select_action(obs), absolute.select_action(obs) + obs[OBS_STATE], atol=1e-6)
     with pytest.raises(ValueError, match="residual_action=true"):
         make_policy(conditioning=conditioning, residual_action=True, shared_state_action_range=False)
-    # with the dataset's names (lerobot's make_policy fills them) the gripper stays absolute, as lerobot's
-    # relative actions keep it (relative_exclude_joints)
+    # with the dataset's names (lerobot's make_policy fills them) an excluded gripper stays absolute, as
+    # lerobot's relative actions keep it (relative_exclude_joints)
     names = ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]
-    named = make_policy(conditioning=conditioning, residual_action=True, action_feature_names=names)
+    named = make_policy(conditioning=conditioning, residual_action=True, action_feature_names=names,
+                        residual_exclude_joints=["gripper"])
     keep = torch.tensor([1.0] * 6 + [0.0])
     assert torch.allclose(named.select_action(obs), absolute.select_action(obs) + obs[OBS_STATE] * keep, atol=1e-6)
 

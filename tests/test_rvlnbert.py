@@ -243,7 +243,8 @@ def test_residual_action_adds_the_predicted_change_to_the_current_joints():
     assert torch.equal(absolute.select_action(observation(state=state)), torch.zeros(1, 7))
     with pytest.raises(ValueError, match="residual_action=true"):
         make_policy(residual_action=True, shared_state_action_range=False)
-    named = make_policy(residual_action=True, action_feature_names=["j1", "j2", "j3", "j4", "j5", "j6", "gripper"])
+    named = make_policy(residual_action=True, action_feature_names=["j1", "j2", "j3", "j4", "j5", "j6", "gripper"],
+                        residual_exclude_joints=["gripper"])
     torch.nn.init.zeros_(named.model.action_head[-1].weight)
     torch.nn.init.zeros_(named.model.action_head[-1].bias)
     keep = torch.tensor([1.0] * 6 + [0.0])  # the gripper stays absolute (residual_exclude_joints)

@@ -443,12 +443,15 @@ def test_lerobot_train_then_eval_on_lang_tabletop_for_every_type(asor_dataset, t
         assert info["overall"]["n_episodes"] == 1
 
 
-def test_residual_means_keep_the_gripper_absolute_when_the_action_is_named():
+def test_residual_means_keep_an_excluded_gripper_absolute():
     state = torch.linspace(-0.6, 0.6, 7)[None, None]
     means = torch.zeros(1, 1, 3, 7)
     unnamed = make_policy("vaegan_mdn")
     assert unnamed.config.residual_action is True  # state and action: the same 7 joints
     assert torch.equal(unnamed._command_means(means, state), state[..., None, :].expand(1, 1, 3, 7))
-    named = make_policy("vaegan_mdn", action_feature_names=["j1", "j2", "j3", "j4", "j5", "j6", "gripper"])
+    names = ["j1", "j2", "j3", "j4", "j5", "j6", "gripper"]
+    assert torch.equal(make_policy("vaegan_mdn", action_feature_names=names)._command_means(means, state),
+                       unnamed._command_means(means, state))  # nothing excluded by default
+    named = make_policy("vaegan_mdn", action_feature_names=names, residual_exclude_joints=["gripper"])
     out = named._command_means(means, state)
     assert torch.equal(out[..., :6], state[..., None, :6].expand(1, 1, 3, 6)) and torch.equal(out[..., 6], torch.zeros(1, 1, 3))

@@ -63,10 +63,11 @@ class FCVNConfig(PreTrainedConfig):
     normalised joints ``observation.state`` (action = q_t + output) instead of the command itself, so
     the joints need not be read off the pixels exactly. Needs the state to hold the action's joints
     with one shared min-max range (lang_tabletop's do). The CPU preset turns it on."""
-    residual_exclude_joints: list[str] = field(default_factory=lambda: ["gripper"])
+    residual_exclude_joints: list[str] = field(default_factory=list)
     """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
-    command itself), as lerobot's ``relative_exclude_joints``: a gripper's open / close is a jump of the
-    whole range in one frame, which a change from the current value learns badly from a few demos."""
+    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
+    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
+    arm worse (RESULTS.md, issue 15 memorise)."""
     action_feature_names: list[str] | None = None
     """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
     dim is residual."""

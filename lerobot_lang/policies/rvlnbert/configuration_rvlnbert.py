@@ -57,10 +57,11 @@ class RVLNBertConfig(PreTrainedConfig):
     through the state token's tanh and LayerNorms to come out exact. Needs the state and the action
     to share one min-max range (lang_tabletop does). None: True exactly when they do, resolved when
     the policy is built and saved in config.json."""
-    residual_exclude_joints: list[str] = field(default_factory=lambda: ["gripper"])
+    residual_exclude_joints: list[str] = field(default_factory=list)
     """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
-    command itself), as lerobot's ``relative_exclude_joints``: a gripper's open / close is a jump of the
-    whole range in one frame, which a change from the current value learns badly from a few demos."""
+    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
+    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
+    arm worse (RESULTS.md, issue 15 memorise)."""
     action_feature_names: list[str] | None = None
     """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
     dim is residual."""

@@ -96,10 +96,11 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     means a 400-step CPU run drifted 0.105 rad/step off the demos while "repeat the state" is 0.024
     off (RESULTS.md). Needs the state and the action to name the same joints (lang_tabletop does).
     None: True exactly when they do (``shared_state_action_range``), resolved when the policy is built."""
-    residual_exclude_joints: list[str] = field(default_factory=lambda: ["gripper"])
+    residual_exclude_joints: list[str] = field(default_factory=list)
     """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
-    command itself), as lerobot's ``relative_exclude_joints``: a gripper's open / close is a jump of the
-    whole range in one frame, which a change from the current value learns badly from a few demos."""
+    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
+    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
+    arm worse (RESULTS.md, issue 15 memorise)."""
     action_feature_names: list[str] | None = None
     """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
     dim is residual."""
