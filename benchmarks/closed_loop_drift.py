@@ -9,8 +9,9 @@ saved pre/post-processors. Printed per checkpoint, beside its teacher-forced nex
 (``next_command_error.py``, on the dataset's decoded frames) and its teacher-forced error on the env's
 own renders (the env stepped with the demo's recorded commands, so it revisits the demo's states; a
 gap between the two is the decoded-vs-rendered image gap): the mean distance (rad, over the 6 arm joints) between the rollout's
-joints and the demo's at the same step, at steps 5, 10, 20 and 40, and whether the episode
-succeeded. A policy whose teacher-forced error is small but whose rollout leaves the demo within a
+joints and the demo's at the same step, at steps 5, 10, 20, 30 and 40, the distance
+from the demo's path there (to the nearest demo state, so a rollout that lags but follows scores
+low), and whether the episode succeeded. A policy whose teacher-forced error is small but whose rollout leaves the demo within a
 few steps fails on compounding error (covariate shift), not on fitting.
 """
 
@@ -21,7 +22,7 @@ import numpy as np
 import torch
 from next_command_error import next_command_error
 
-CHECK_STEPS = (5, 10, 20, 40)
+CHECK_STEPS = (5, 10, 20, 30, 40)
 
 
 def demo_states(root: str, episode: int) -> np.ndarray:
@@ -85,6 +86,7 @@ def closed_loop_drift(ckpt: str, root: str, episodes: list[int], side: int) -> d
     rendered = rendered_teacher_forced_error((policy, pre, post), root, episodes, side)
     seeds = [int(e["info"]["expert_seed"]) for e in read_episode_entries(root)]
     drift = {k: [] for k in CHECK_STEPS}
+    off_path = {k: [] for k in CHECK_STEPS}
     successes = []
     for episode in episodes:
         env, env_pre, env_post = make_scene_env(policy.config, seeds[episode], side)
@@ -97,8 +99,13 @@ def closed_loop_drift(ckpt: str, root: str, episodes: list[int], side: int) -> d
         for k in CHECK_STEPS:
             if k < min(len(rolled), len(demo)):
                 drift[k].append(float(np.abs(rolled[k, :6] - demo[k, :6]).mean()))
+            if k < len(rolled):
+                off_path[k].append(float(np.abs(demo[:, :6] - rolled[k, :6]).mean(1).min()))
         successes.append(bool(out["success"][0].any()))
-    return {"rendered_policy_rad": rendered, "drift_rad": {k: round(float(np.mean(v)), 4) if v else None for k, v in drift.items()},
+    def means(values: dict) -> dict:
+        return {k: round(float(np.mean(v)), 4) if v else None for k, v in values.items()}
+
+    return {"rendered_policy_rad": rendered, "drift_rad": means(drift), "off_path_rad": means(off_path),
             "successes": f"{sum(successes)} / {len(successes)}"}
 
 
