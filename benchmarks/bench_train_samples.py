@@ -2,7 +2,8 @@
 
 Each arm is an unmodified ``lerobot-train`` on the same small ``build sim`` pick set (the ASOR types on
 its ``augment asor-clutter`` copy), frames read through the decoded-frame cache
-(``--dataset.video_backend=frame_cache``), one torch thread, ``num_workers=0``. It trains for
+(``--dataset.video_backend=frame_cache``), one torch thread, ``num_workers=0`` (``--num-workers N``: N
+loader processes, e.g. on the second core). It trains for
 ``--steps`` steps and logs every ``--log-every``; the rate is lerobot's own: ``batch_size /
 (updt_s + data_s)``, averaged over the log windows after the first (warm-up). A sample is one
 training item of lerobot's sampler: one frame (with its delta frames: FCVN's t-1, the VAE-GAN
@@ -49,7 +50,7 @@ def config_path(arm: str, preset: str) -> Path | None:
 
 
 def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_every: int, batch: int | None,
-               out: Path) -> dict:
+               out: Path, workers: int | None = None) -> dict:
     """Run ``lerobot-train`` for ``steps`` steps; lerobot's logged samples/s after the first log window."""
     config = config_path(arm, preset)
     argv = [str(BIN / "lerobot-train"), f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}",
@@ -59,6 +60,8 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
     argv += EXTRA.get(arm, [])
     if batch is not None and config is not None:
         argv.append(f"--batch_size={batch}")
+    if workers is not None:
+        argv.append(f"--num_workers={workers}")
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     started = time.perf_counter()
     run = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=REPO)
@@ -72,7 +75,8 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
     data_s = sum(d for _, d in windows[1:]) / len(windows[1:])
     return {"arm": arm, "preset": preset, "side": side, "batch_size": used, "updt_ms": round(updt * 1e3, 1),
             "data_ms": round(data_s * 1e3, 1), "samples_per_s": round(used / (updt + data_s), 1),
-            "steps": steps, "wall_s": round(wall, 1), "config": str(config.relative_to(REPO)) if config else "act"}
+            "steps": steps, "num_workers": workers or 0, "wall_s": round(wall, 1),
+            "config": str(config.relative_to(REPO)) if config else "act"}
 
 
 def _config_batch(config: Path | None) -> int:
@@ -103,6 +107,8 @@ def main() -> None:
     parser.add_argument("--log-every", type=int, default=20)
     parser.add_argument("--batch-size", type=int, default=None, help="override every arm's batch size")
     parser.add_argument("--keep", type=Path, default=None, help="build the datasets here and keep them")
+    parser.add_argument("--num-workers", type=int, default=None,
+                        help="lerobot-train's --num_workers for every arm (default: the config's, 0)")
     args = parser.parse_args()
     presets = ("cpu", "default") if args.preset == "both" else (args.preset,)
     rows = []
@@ -117,13 +123,14 @@ def main() -> None:
                     built[side] = build_data(root, args.episodes, side)
                 data = built[side][1] if arm in ASOR_DATA else built[side][0]
                 row = train_rate(arm, preset, data, side, args.steps, args.log_every, args.batch_size,
-                                 Path(tmp) / f"train_{preset}_{arm}")
+                                 Path(tmp) / f"train_{preset}_{arm}", args.num_workers)
                 print(json.dumps(row), flush=True)
                 rows.append(row)
-    print("\n| type | preset | frames | batch | update ms | data ms | samples/s |\n|---|---|---:|---:|---:|---:|---:|")
+    print("\n| type | preset | frames | batch | workers | update ms | data ms | samples/s |\n"
+          "|---|---|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['arm']} | {r['preset']} | {r['side']}² | {r['batch_size']} | {r['updt_ms']} | {r['data_ms']} | "
-              f"{r['samples_per_s']} |")
+        print(f"| {r['arm']} | {r['preset']} | {r['side']}² | {r['batch_size']} | {r['num_workers']} | {r['updt_ms']} | "
+              f"{r['data_ms']} | {r['samples_per_s']} |")
 
 
 if __name__ == "__main__":
