@@ -11,7 +11,7 @@ the image policies work from the first four alone and give the detection policie
 * :func:`resolve_shared_range`: whether ``observation.state`` and ``action`` share one min-max range
   (LanguagePolicies' rule), decided from the dataset's feature names (same names in the same order)
   and kept in the config (``shared_state_action_range``, saved in config.json);
-* :func:`residual_mask`: with a residual action head, which action dims are still predicted as the
+* :class:`ResidualActionFields`: with a residual action head, which action dims are still predicted as the
   command itself (a gripper's open / close), from the action's names as lerobot's relative actions do;
 * :func:`missing_detections_message`: the one-line error of a policy that needs ``observation.objects``.
 """
@@ -19,6 +19,7 @@ the image policies work from the first four alone and give the detection policie
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
 from typing import Any
 
 from lerobot.utils.constants import ACTION, OBS_STATE
@@ -80,15 +81,29 @@ def resolve_shared_range(config: Any, dataset_features: Mapping[str, Mapping[str
     return config.shared_state_action_range
 
 
-def residual_mask(action_dim: int, action_names: list[str] | None, exclude_joints: Iterable[str]) -> list[float]:
-    """Per action dim, 1.0 where a residual head adds the current joint value, 0.0 where it predicts the
-    command itself: lerobot's rule for relative actions (``RelativeActionsProcessorStep``, pi0.5's
-    ``relative_exclude_joints``): a dim whose name contains one of ``exclude_joints`` (case-insensitive)
-    stays absolute; without names every dim is residual."""
-    tokens = [str(token).lower() for token in exclude_joints if token]
-    names = [str(name).lower() for name in (action_names or [])][:action_dim]
-    mask = [0.0 if any(token in name for token in tokens) else 1.0 for name in names]
-    return mask + [1.0] * (action_dim - len(mask))
+@dataclass
+class ResidualActionFields:
+    """The fields every policy with a residual action head shares (FCVN, rvlnbert, the VAE-GAN family),
+    mixed into their configs; each config keeps its own ``residual_action`` switch."""
+
+    residual_exclude_joints: list[str] = field(default_factory=list)
+    """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
+    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
+    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
+    arm worse (RESULTS.md, issue 15 memorise)."""
+    action_feature_names: list[str] | None = None
+    """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
+    dim is residual."""
+
+    def residual_mask(self, action_dim: int) -> list[float]:
+        """Per action dim, 1.0 where a residual head adds the current joint value, 0.0 where it predicts
+        the command itself: lerobot's rule for relative actions (``RelativeActionsProcessorStep``): a dim
+        whose name contains one of ``residual_exclude_joints`` (case-insensitive) stays absolute; without
+        names every dim is residual."""
+        tokens = [str(token).lower() for token in self.residual_exclude_joints if token]
+        names = [str(name).lower() for name in (self.action_feature_names or [])][:action_dim]
+        mask = [0.0 if any(token in name for token in tokens) else 1.0 for name in names]
+        return mask + [1.0] * (action_dim - len(mask))
 
 
 def missing_detections_message(what: str) -> str:

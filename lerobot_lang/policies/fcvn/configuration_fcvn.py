@@ -15,7 +15,12 @@ from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
-from lerobot_lang.policies.common.features import missing_detections_message, pick_camera, resolve_shared_range
+from lerobot_lang.policies.common.features import (
+    ResidualActionFields,
+    missing_detections_message,
+    pick_camera,
+    resolve_shared_range,
+)
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 CONDITIONINGS = ("language", "attention")
@@ -30,7 +35,7 @@ PAPER_LANGUAGE_HEAD_DIMS = (128, 64, 32)
 
 @PreTrainedConfig.register_subclass("fcvn")
 @dataclass
-class FCVNConfig(PreTrainedConfig):
+class FCVNConfig(ResidualActionFields, PreTrainedConfig):
     """FCVN: ResNet-18 features of frames t-1 and t, a dense stack, a sentence or attention feature, 7 joints.
 
     Inputs: one camera (``image_key``) at frames t-1 and t, the batch's ``task`` sentence and, for
@@ -63,14 +68,6 @@ class FCVNConfig(PreTrainedConfig):
     normalised joints ``observation.state`` (action = q_t + output) instead of the command itself, so
     the joints need not be read off the pixels exactly. Needs the state to hold the action's joints
     with one shared min-max range (lang_tabletop's do). The CPU preset turns it on."""
-    residual_exclude_joints: list[str] = field(default_factory=list)
-    """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
-    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
-    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
-    arm worse (RESULTS.md, issue 15 memorise)."""
-    action_feature_names: list[str] | None = None
-    """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
-    dim is residual."""
 
     conditioning: str = "attention"
     """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a

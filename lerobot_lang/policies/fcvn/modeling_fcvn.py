@@ -27,7 +27,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import EpisodeCache, first_frame_cache
-from lerobot_lang.policies.common.features import resolve_shared_range, residual_mask
+from lerobot_lang.policies.common.features import resolve_shared_range
 from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel, LPNetworkConfig
 from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
 
@@ -183,8 +183,7 @@ class FCVNPolicy(PreTrainedPolicy):
         config.validate_features()
         self.config = config
         self.model = FCVNModel(config)
-        mask = residual_mask(config.action_dim, config.action_feature_names, config.residual_exclude_joints)
-        self.register_buffer("residual_mask", torch.tensor(mask), persistent=False)
+        self.register_buffer("residual_mask", torch.tensor(config.residual_mask(config.action_dim)), persistent=False)
         if not config.pretrained_path:  # a restored checkpoint already holds these weights
             self._load_initial_weights()
         self.episodes = self._episode_cache(dataset_stats, dataset_meta)

@@ -15,13 +15,13 @@ from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
-from lerobot_lang.policies.common.features import pick_camera, resolve_shared_range
+from lerobot_lang.policies.common.features import ResidualActionFields, pick_camera, resolve_shared_range
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 
 @PreTrainedConfig.register_subclass("rvlnbert")
 @dataclass
-class RVLNBertConfig(PreTrainedConfig):
+class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
     """Recurrent state-token transformer: instruction once, then per step state + object/patch tokens.
 
     Inputs: ``observation.state`` (joints + gripper, min-max normalised), ``observation.objects``
@@ -57,14 +57,6 @@ class RVLNBertConfig(PreTrainedConfig):
     through the state token's tanh and LayerNorms to come out exact. Needs the state and the action
     to share one min-max range (lang_tabletop does). None: True exactly when they do, resolved when
     the policy is built and saved in config.json."""
-    residual_exclude_joints: list[str] = field(default_factory=list)
-    """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
-    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
-    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
-    arm worse (RESULTS.md, issue 15 memorise)."""
-    action_feature_names: list[str] | None = None
-    """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
-    dim is residual."""
 
     n_steps: int = 8
     """Training window (truncated BPTT length). VLN-BERT trains on whole episodes of <= 15 actions."""

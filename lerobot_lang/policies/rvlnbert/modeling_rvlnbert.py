@@ -36,7 +36,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import N_CLASS_IDS, OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import first_frame_cache
-from lerobot_lang.policies.common.features import resolve_shared_range, residual_mask
+from lerobot_lang.policies.common.features import resolve_shared_range
 from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
 
 from .configuration_rvlnbert import RVLNBertConfig
@@ -195,8 +195,7 @@ class RVLNBertModel(nn.Module):
         self.state_norm = nn.LayerNorm(d)
         self.action_head = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, config.action_dim))
         self.residual_action = bool(config.residual_action)
-        mask = residual_mask(config.action_dim, config.action_feature_names, config.residual_exclude_joints)
-        self.register_buffer("residual_mask", torch.tensor(mask), persistent=False)
+        self.register_buffer("residual_mask", torch.tensor(config.residual_mask(config.action_dim)), persistent=False)
 
     def encode(self, sentences: list[str]) -> Language:
         return self.language(sentences)

@@ -15,6 +15,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
 from lerobot_lang.policies.common.features import (
     ASOR_TARGET,
+    ResidualActionFields,
     missing_detections_message,
     pick_camera,
     resolve_shared_range,
@@ -27,7 +28,7 @@ TASK_CODES = ("parse", "task_index")
 
 
 @dataclass
-class VaeGanMdnBaseConfig(PreTrainedConfig):
+class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
     """Fields shared by the four VAE-GAN + LSTM-MDN policies (not a policy type itself).
 
     Sizes: the authors use 128x128 frames, d_z = 64 and a density-8 conv tower (widths
@@ -96,14 +97,6 @@ class VaeGanMdnBaseConfig(PreTrainedConfig):
     means a 400-step CPU run drifted 0.105 rad/step off the demos while "repeat the state" is 0.024
     off (RESULTS.md). Needs the state and the action to name the same joints (lang_tabletop does).
     None: True exactly when they do (``shared_state_action_range``), resolved when the policy is built."""
-    residual_exclude_joints: list[str] = field(default_factory=list)
-    """With ``residual_action``: action dims whose name contains one of these stay absolute (predicted as the
-    command itself), lerobot's ``relative_exclude_joints`` rule, e.g. ``["gripper"]`` for a gripper's
-    open / close jump. Empty by default: in the one memorise run with ``["gripper"]`` FCVN fitted the
-    arm worse (RESULTS.md, issue 15 memorise)."""
-    action_feature_names: list[str] | None = None
-    """The dataset's action names, filled by lerobot's ``make_policy`` (saved in config.json); None: every
-    dim is residual."""
     sequence_length: int = 4
     """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
     memory_reset_every: int = 60

@@ -48,7 +48,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
-from lerobot_lang.policies.common.features import ASOR_TARGET, residual_mask
+from lerobot_lang.policies.common.features import ASOR_TARGET
 from lerobot_lang.sidecar import asor_path, read_asor
 
 from .configuration_vaegan_base import VaeGanMdnBaseConfig
@@ -99,8 +99,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         motor_inputs = dz + task_dim + (config.state_dim if config.motor_uses_state else 0)
         self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components, config.action_dim,
                               diagonal=config.mdn_sigma == "diagonal")
-        mask = residual_mask(config.action_dim, config.action_feature_names, config.residual_exclude_joints)
-        self.register_buffer("residual_mask", torch.tensor(mask), persistent=False)
+        self.register_buffer("residual_mask", torch.tensor(config.residual_mask(config.action_dim)), persistent=False)
         self._discriminator_optimizer: torch.optim.Optimizer | None = None
         self.reset()
 
