@@ -25,18 +25,12 @@ from next_command_error import next_command_error
 CHECK_STEPS = (5, 10, 20, 30, 40)
 
 
-def demo_states(root: str, episode: int) -> np.ndarray:
+def demo_column(root: str, episode: int, key: str) -> np.ndarray:
+    """One non-image column of a demo episode, (T, D) float32."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     ds = LeRobotDataset("local/demos", root=root, episodes=[episode], video_backend="pyav")
-    return np.stack([np.asarray(v, dtype=np.float32) for v in ds.hf_dataset.with_format(None)["observation.state"]])
-
-
-def demo_actions(root: str, episode: int) -> np.ndarray:
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
-    ds = LeRobotDataset("local/demos", root=root, episodes=[episode], video_backend="pyav")
-    return np.stack([np.asarray(v, dtype=np.float32) for v in ds.hf_dataset.with_format(None)["action"]])
+    return np.stack([np.asarray(v, dtype=np.float32) for v in ds.hf_dataset.with_format(None)[key]])
 
 
 def make_scene_env(policy_config, scene_seed: int, side: int):
@@ -61,7 +55,7 @@ def rendered_teacher_forced_error(loaded: tuple, root: str, episodes: list[int],
     errors = []
     for episode in episodes:
         env, env_pre, _ = make_scene_env(policy.config, seeds[episode], side)
-        actions = demo_actions(root, episode)
+        actions = demo_column(root, episode, "action")
         observation, _ = env.reset(seed=[0])
         policy.reset()
         for t in range(len(actions)):
@@ -95,7 +89,7 @@ def closed_loop_drift(ckpt: str, root: str, episodes: list[int], side: int) -> d
             out = rollout(env, policy, env_pre, env_post, pre, post, seeds=[0], return_observations=True)
         env.close()
         rolled = out["observation"]["observation.state"][0].numpy()
-        demo = demo_states(root, episode)
+        demo = demo_column(root, episode, "observation.state")
         for k in CHECK_STEPS:
             if k < min(len(rolled), len(demo)):
                 drift[k].append(float(np.abs(rolled[k, :6] - demo[k, :6]).mean()))
