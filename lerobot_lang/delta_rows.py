@@ -1,0 +1,84 @@
+"""One table read per training sample for lerobot's delta-indexed keys, with ``--dataset.video_backend=frame_cache``.
+
+lerobot 0.6.1's dataset reader fetches a sample's delta window (``delta_timestamps``: the frame pair
+FCVN asks for, the action chunk ACT asks for) with one ``hf_dataset[key][indices]`` per key, and then
+one more ``hf_dataset[indices]["timestamp"]`` per video key. Each of those reads makes ``datasets``
+deep-copy the dataset's ``Features`` and format a whole column view; on a 64² PNG pick build a
+frame-pair sample costs 35 ms that way against 2.6 ms for a single frame, and 61 % of it is
+``datasets.Features.copy`` (issue 15, ``benchmarks/profile_sample_loading.py``).
+
+With the ``frame_cache`` backend selected (the same opt-in as :mod:`lerobot_lang.frame_cache`),
+:func:`install` makes the reader take every non-video key's window from **one** row read
+(``hf_dataset.select_columns(keys)[rows]``, the rows all keys ask for, through lerobot's own torch
+transform) and the video
+keys' timestamps from the ``timestamp`` column, read once per reader. The values are the ones lerobot's
+reads return (``tests/test_delta_rows.py``); every other backend keeps lerobot's reads unchanged.
+"""
+
+from __future__ import annotations
+
+import torch
+
+from lerobot_lang.frame_cache import BACKEND
+
+
+def _relative(reader, absolute: list[int]) -> list[int]:
+    mapping = reader._absolute_to_relative_idx
+    return absolute if mapping is None else [mapping[i] for i in absolute]
+
+
+def query_rows_once(reader, query_indices: dict[str, list[int]]) -> dict[str, torch.Tensor]:
+    """Each non-video key's window, stacked as lerobot stacks it, from one read of the rows they need."""
+    keys = [k for k in query_indices if k not in reader._meta.video_keys]
+    rows = sorted({i for k in keys for i in query_indices[k]})
+    if not rows:
+        return {}
+    batch = _columns(reader, keys)[_relative(reader, rows)]
+    where = {row: n for n, row in enumerate(rows)}
+    return {k: torch.stack([batch[k][where[i]] for i in query_indices[k]]) for k in keys}
+
+
+def _columns(reader, keys: list[str]):
+    """``hf_dataset`` restricted to ``keys`` (a row read then decodes no other image column), kept per reader."""
+    views = getattr(reader, "_lerobot_lang_views", None)
+    if views is None or views[0] is not reader.hf_dataset:
+        views = reader._lerobot_lang_views = (reader.hf_dataset, {})
+    if tuple(keys) not in views[1]:
+        views[1][tuple(keys)] = reader.hf_dataset.select_columns(keys)
+    return views[1][tuple(keys)]
+
+
+def timestamps_of(reader, absolute: list[int]) -> list[float]:
+    """The ``timestamp`` values of ``absolute`` rows, from the column read once per reader."""
+    column = getattr(reader, "_lerobot_lang_timestamps", None)
+    if column is None or len(column) != len(reader.hf_dataset):
+        column = torch.tensor(reader.hf_dataset.data.column("timestamp").to_numpy())
+        reader._lerobot_lang_timestamps = column
+    return column[_relative(reader, absolute)].tolist()
+
+
+def install() -> None:
+    """Put the one-read paths in front of lerobot's ``DatasetReader`` methods, for ``frame_cache`` readers."""
+    from lerobot.datasets.dataset_reader import DatasetReader
+
+    lerobot_query = DatasetReader._query_hf_dataset
+    if getattr(lerobot_query, "delta_rows", False):
+        return
+    lerobot_timestamps = DatasetReader._get_query_timestamps
+
+    def _query_hf_dataset(self, query_indices):
+        if self._video_backend != BACKEND:
+            return lerobot_query(self, query_indices)
+        return query_rows_once(self, query_indices)
+
+    def _get_query_timestamps(self, current_ts, query_indices=None):
+        if self._video_backend != BACKEND or query_indices is None:
+            return lerobot_timestamps(self, current_ts, query_indices)
+        return {key: timestamps_of(self, query_indices[key]) if key in query_indices else [current_ts]
+                for key in self._meta.video_keys}
+
+    _query_hf_dataset.delta_rows = True
+    _query_hf_dataset.__doc__ = "lerobot's _query_hf_dataset; one row read with frame_cache (lerobot_lang.delta_rows)"
+    _get_query_timestamps.__doc__ = "lerobot's _get_query_timestamps; a cached column with frame_cache"
+    DatasetReader._query_hf_dataset = _query_hf_dataset
+    DatasetReader._get_query_timestamps = _get_query_timestamps

@@ -1,0 +1,54 @@
+"""With ``frame_cache``, a sample's delta window comes from one table read and equals lerobot's own reads."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+from dataset_builders.sim import build_sim
+from lerobot_lang import delta_rows, frame_cache
+
+WINDOW = [-0.1, -0.05, 0.0]  # two frames back at 20 fps, padded at each episode's start
+
+
+@pytest.fixture(scope="module", params=["video", "png"])
+def build(request, tmp_path_factory):
+    out = tmp_path_factory.mktemp("ds") / request.param
+    return build_sim("pick", 2, 0, out, camera_size=(16, 16), image_storage=request.param).out
+
+
+def _windows(root, backend, episodes=None):
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
+    meta = LeRobotDatasetMetadata("local/pick", root=root)
+    keys = [k for k in meta.features if k.startswith("observation.")] + ["action"]
+    return LeRobotDataset("local/pick", root=root, episodes=episodes, video_backend=backend,
+                          delta_timestamps={k: WINDOW for k in keys})
+
+
+@pytest.mark.parametrize("episodes", [None, [1]])
+def test_one_read_windows_equal_lerobots_per_key_reads(build, episodes, tmp_path, monkeypatch):
+    monkeypatch.setenv(frame_cache.ENV_VAR, str(tmp_path / "cache"))
+    frame_cache.install()
+    delta_rows.install()
+    lerobot = _windows(build, "pyav", episodes)
+    ours = _windows(build, frame_cache.BACKEND, episodes)
+    assert len(lerobot) == len(ours) > 20
+    for i in list(range(4)) + list(range(len(ours) - 3, len(ours))):  # padded starts, the episode's end
+        a, b = lerobot[i], ours[i]
+        assert a.keys() == b.keys()
+        for key, value in a.items():
+            if isinstance(value, torch.Tensor):
+                assert value.dtype == b[key].dtype and torch.equal(value, b[key]), (i, key)
+            else:
+                assert value == b[key], (i, key)
+
+
+def test_other_backends_keep_lerobots_reads(build, monkeypatch):
+    delta_rows.install()
+    delta_rows.install()  # idempotent
+    calls = []
+    monkeypatch.setattr(delta_rows, "query_rows_once", lambda *a: calls.append(a) or {})
+    _windows(build, "pyav")[5]
+    assert calls == []
