@@ -133,7 +133,7 @@ def test_previous_frame_is_kept_across_calls_and_reset_forgets_it(conditioning):
         condition, _ = policy._first_frame_condition(observation(a), 1)
 
         def expected(previous, current):
-            return policy.model.act(feature[previous], feature[current], condition)
+            return policy.model.act(feature[previous], feature[current], condition)[:, 0]
 
     first = policy.select_action(observation(a))
     assert torch.allclose(first, expected("a", "a"), atol=1e-6)  # step 0 pairs frame 0 with itself
@@ -159,6 +159,59 @@ def test_residual_action_adds_the_output_to_the_current_joints(conditioning):
                         residual_exclude_joints=["gripper"])
     keep = torch.tensor([1.0] * 6 + [0.0])
     assert torch.allclose(named.select_action(obs), absolute.select_action(obs) + obs[OBS_STATE] * keep, atol=1e-6)
+
+def test_a_chunk_is_executed_for_n_action_steps_while_the_frame_features_follow_every_step():
+    policy = make_policy(conditioning="language", chunk_size=4, n_action_steps=2, residual_action=True)
+    assert policy.config.action_delta_indices == [0, 1, 2, 3]
+    a, b, c = frames(3)
+    with torch.no_grad():
+        feature = {name: policy.model.trunk(x) for name, x in (("a", a), ("b", b), ("c", c))}
+        condition, _ = policy._first_frame_condition(observation(a), 1)
+        state = observation(a)[OBS_STATE]
+        first = policy.model.act(feature["a"], feature["a"], condition) + state[:, None]
+        second = policy.model.act(feature["b"], feature["c"], condition) + state[:, None]
+    assert policy.model.out.out_features == 4 * 7
+    steps = [policy.select_action(observation(x)) for x in (a, b, c)]
+    assert torch.allclose(steps[0], first[:, 0], atol=1e-6) and torch.allclose(steps[1], first[:, 1], atol=1e-6)
+    assert torch.allclose(steps[2], second[:, 0], atol=1e-6)  # the new chunk sees frames (b, c), not (a, c)
+    policy.reset()
+    assert torch.allclose(policy.select_action(observation(a)), first[:, 0], atol=1e-6)
+    with pytest.raises(ValueError, match="n_action_steps"):
+        make_config(chunk_size=2, n_action_steps=3)
+
+
+def test_chunks_train_on_lerobots_action_window_without_the_padded_steps(tiny_dataset):
+    from lerobot.datasets.factory import resolve_delta_timestamps
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies import make_pre_post_processors
+    from lerobot.utils.collate import lerobot_collate_fn
+
+    meta = dataset_meta(tiny_dataset)
+    policy = make_policy(meta, conditioning="language", chunk_size=5).train()
+    dataset = LeRobotDataset("local/pick", root=tiny_dataset, video_backend="pyav",
+                             delta_timestamps=resolve_delta_timestamps(policy.config, meta))
+    last = meta.episodes[0]["dataset_to_index"] - 2  # two steps before episode 0's end: 3 padded
+    pre, _ = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
+    batch = pre(lerobot_collate_fn([dataset[i] for i in (0, 20, last)]))
+    assert batch[ACTION].shape == (3, 5, 7) and batch[f"{ACTION}_is_pad"][2].tolist() == [False] * 2 + [True] * 3
+    with torch.no_grad():
+        features = policy.model.trunk(batch[CAMERA].flatten(0, 1)).view(3, 2, -1)
+        condition, _ = policy.model.condition(batch["task"], None, None)
+        output = policy.model.act(features[:, 0], features[:, 1], condition)
+        per_step = ((output - batch[ACTION]) ** 2).mean(-1)
+        loss, _ = policy.forward(batch, reduction="none")
+    assert loss[:2] == pytest.approx(per_step[:2].mean(-1).tolist(), rel=1e-5)
+    assert loss[2].item() == pytest.approx(per_step[2, :2].mean().item(), rel=1e-5)  # padded steps left out
+    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
+    losses = []
+    for _ in range(10):
+        loss, _ = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+    assert losses[-1] < 0.7 * losses[0], losses
+
 
 @pytest.mark.parametrize("conditioning", ["language", "attention"])
 def test_only_the_sentence_changes_the_action(conditioning):
@@ -260,7 +313,7 @@ def test_training_on_lerobot_frame_pairs(tiny_dataset):
         features = residual.model.trunk(batch[CAMERA].flatten(0, 1)).view(4, 2, -1)
         condition, _ = residual._episode_attention(batch["episode_index"], batch["task"])
         output = residual.model.act(features[:, 0], features[:, 1], condition)
-        expected = (((output + batch[OBS_STATE][:, 1]) - batch[ACTION]) ** 2).mean(-1)
+        expected = (((output[:, 0] + batch[OBS_STATE][:, 1]) - batch[ACTION]) ** 2).mean(-1)
         _, info = residual.forward(batch)
     assert info["mse_loss"] == pytest.approx(expected.mean().item(), rel=1e-5)
 

@@ -69,6 +69,15 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
     the joints need not be read off the pixels exactly. Needs the state to hold the action's joints
     with one shared min-max range (lang_tabletop's do). The CPU preset turns it on."""
 
+    chunk_size: int = 1
+    """Our addition (not Deb's; ACT's action chunks, Zhao et al. 2023): the head predicts the next
+    ``chunk_size`` commands from frames (t-1, t), trained on lerobot's action window
+    (``action_delta_indices``, padded steps past an episode's end masked out of the loss). With
+    ``residual_action`` each is a change from q_t. 1: Deb's single next command."""
+    n_action_steps: int = 1
+    """Commands of each predicted chunk executed before the next prediction (1 ≤ n ≤ ``chunk_size``);
+    the frame features are still taken every step, so the next prediction sees frames (t-1, t)."""
+
     conditioning: str = "attention"
     """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a
     dense layer to ``language_feature_dim``; it needs only a camera, the state and the task (any
@@ -131,6 +140,8 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
             raise ValueError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
         if self.backbone_weights_path and self.backbone != "resnet18":
             raise ValueError(f"backbone_weights_path is a ResNet-18 state dict; backbone is {self.backbone!r}")
+        if not 1 <= self.n_action_steps <= self.chunk_size:
+            raise ValueError(f"need 1 <= n_action_steps <= chunk_size, got {self.n_action_steps} and {self.chunk_size}")
         low = 32 if self.backbone == "resnet18" else 16
         if self.image_size < low:
             raise ValueError(f"image_size must be >= {low} ({self.backbone} downsamples {low}x), got {self.image_size}")
@@ -203,8 +214,8 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
         return [-1, 0]
 
     @property
-    def action_delta_indices(self) -> None:
-        return None
+    def action_delta_indices(self) -> list[int] | None:
+        return None if self.chunk_size == 1 else list(range(self.chunk_size))
 
     @property
     def reward_delta_indices(self) -> None:

@@ -153,7 +153,8 @@ class FCVNModel(nn.Module):
             condition_dim = config.attention_dim
         head = config.head_widths
         self.head = dense_stack([image[-1] + condition_dim, *head], relu_last=False)  # h_t = linear5(.), no ReLU
-        self.out = nn.Linear(head[-1], config.action_dim)
+        self.out = nn.Linear(head[-1], config.action_dim * config.chunk_size)
+        self.chunk_shape = (config.chunk_size, config.action_dim)
 
     def condition(self, tasks: list[str], objects: Tensor | None, start: Tensor | None) -> tuple[Tensor, Tensor | None]:
         """The per-episode vector: (B, 64) sentence feature, or (B, 44) attention context and its logits (B, N)."""
@@ -162,17 +163,18 @@ class FCVNModel(nn.Module):
         return self.lp.perceive(self.lp.encode(tasks), objects, start)
 
     def act(self, previous: Tensor, current: Tensor, condition: Tensor) -> Tensor:
-        """ResNet features (B, 512) of frames t-1 and t plus the conditioning -> (B, 7) next joints."""
+        """ResNet features (B, 512) of frames t-1 and t plus the conditioning -> (B, chunk, 7) next joints."""
         mainstream = self.image_mlp(torch.cat([previous, current], dim=-1))
-        return self.out(self.head(torch.cat([mainstream, condition], dim=-1)))
+        return self.out(self.head(torch.cat([mainstream, condition], dim=-1))).view(-1, *self.chunk_shape)
 
 
 class FCVNPolicy(PreTrainedPolicy):
     """FCVN for lerobot: frame pairs in training, a kept previous frame at inference.
 
-    Inference state (cleared by :meth:`reset`): the previous frame's ResNet feature and the episode's
-    conditioning vector (computed once, on the first frame, §3.3 / §3.4). ``last_attention`` holds the
-    attention's softmax over the detection rows for ``conditioning="attention"``.
+    Inference state (cleared by :meth:`reset`): the previous frame's ResNet feature, the episode's
+    conditioning vector (computed once, on the first frame, §3.3 / §3.4) and, with ``chunk_size`` > 1,
+    the commands of the last chunk still to execute. ``last_attention`` holds the attention's softmax
+    over the detection rows for ``conditioning="attention"``.
     """
 
     config_class = FCVNConfig
@@ -212,17 +214,22 @@ class FCVNPolicy(PreTrainedPolicy):
         """Forget the episode: call at every environment reset."""
         self._previous: Tensor | None = None
         self._condition: Tensor | None = None
+        self._queue: list[Tensor] = []
         self.last_attention: Tensor | None = None
 
     # ------------------------------------------------------------------------------ inference
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        """One control step: (B, 7) normalised next joints (the postprocessor unnormalises them)."""
-        return self.predict_action_chunk(batch)[:, 0]
+        """One control step: (B, 7) normalised next joints (the postprocessor unnormalises them): the
+        next command of the current chunk, a new chunk every ``n_action_steps`` steps."""
+        chunk = self.predict_action_chunk(batch)  # also keeps this frame's feature as the next t-1
+        if not self._queue:
+            self._queue = list(chunk[:, : self.config.n_action_steps].unbind(1))
+        return self._queue.pop(0)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        """One step as a chunk of one, (B, 1, 7); keeps this frame's feature as the next step's t-1."""
+        """The next ``chunk_size`` commands (B, chunk, 7) from frames (t-1, t); keeps frame t's feature."""
         self.eval()
         image = batch[self.config.camera_key]
         current = self.model.trunk(image)
@@ -231,13 +238,16 @@ class FCVNPolicy(PreTrainedPolicy):
             self.last_attention = None if logits is None else torch.softmax(logits, dim=-1)
         previous = current if self._previous is None else self._previous
         self._previous = current
-        return self._command(self.model.act(previous, current, self._condition), batch.get(OBS_STATE))[:, None]
+        if self._queue:  # mid-chunk: the features are kept, the head is not needed
+            return torch.stack(self._queue, dim=1)
+        return self._command(self.model.act(previous, current, self._condition), batch.get(OBS_STATE))
 
     def _command(self, output: Tensor, state: Tensor | None) -> Tensor:
-        """The network's output as the next command: itself, or the change from the joints (residual_action)."""
+        """The network's (B, chunk, 7) output as commands: itself, or changes from the joints q_t (residual_action)."""
         if not self.config.residual_action:
             return output
-        return output + state[..., : output.shape[-1]] * self.residual_mask  # excluded joints (gripper) stay absolute
+        joints = state[..., None, : output.shape[-1]]
+        return output + joints * self.residual_mask  # excluded joints (gripper) stay absolute
 
     def _first_frame_condition(self, batch: dict, batch_size: int) -> tuple[Tensor, Tensor | None]:
         tasks = batch_tasks(batch, batch_size)
@@ -263,10 +273,18 @@ class FCVNPolicy(PreTrainedPolicy):
         state = batch.get(OBS_STATE)
         current_state = state[:, -1] if state is not None and state.ndim == 3 else state  # q_t of (t-1, t)
         prediction = self._command(self.model.act(features[:, 0], features[:, 1], condition), current_state)
-        mse = ((prediction - batch[ACTION]) ** 2).mean(-1)
+        mse = self._chunk_mse(prediction, batch)
         info["mse_loss"] = mse.detach().mean().item()
         total = mse + self._attention_weight() * attention_loss
         return (total if reduction == "none" else total.mean()), info
+
+    def _chunk_mse(self, prediction: Tensor, batch: dict[str, Tensor]) -> Tensor:
+        """(B,) squared error per joint, averaged over the chunk's steps inside the episode."""
+        target = batch[ACTION].view(prediction.shape)  # (B, 7) or lerobot's window (B, chunk, 7)
+        error = ((prediction - target) ** 2).mean(-1)
+        pad = batch.get(f"{ACTION}_is_pad")
+        valid = torch.ones_like(error) if pad is None or self.config.chunk_size == 1 else (~pad).float()
+        return (error * valid).sum(-1) / valid.sum(-1).clamp(min=1.0)
 
     def _episode_attention(self, episode_index: Tensor, tasks: list[str]) -> tuple[Tensor, Tensor]:
         """Context of each sample's episode at its first frame, and LP's attention cross-entropy (B,)."""
