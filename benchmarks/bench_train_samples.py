@@ -60,8 +60,8 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
     argv += EXTRA.get(arm, [])
     if batch is not None and config is not None:
         argv.append(f"--batch_size={batch}")
-    if workers is not None:  # fork: the loader processes inherit the frame_cache backend (spawn re-imports lerobot alone)
-        argv += [f"--num_workers={workers}", "--dataloader_multiprocessing_context=fork"]
+    if workers is not None:
+        argv += [f"--num_workers={workers}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     started = time.perf_counter()
     run = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=REPO)

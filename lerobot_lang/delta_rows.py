@@ -7,8 +7,8 @@ deep-copy the dataset's ``Features`` and format a whole column view; on a 64² P
 frame-pair sample costs 35 ms that way against 2.6 ms for a single frame, and 61 % of it is
 ``datasets.Features.copy`` (issue 15, ``benchmarks/profile_sample_loading.py``).
 
-With the ``frame_cache`` backend selected (the same opt-in as :mod:`lerobot_lang.frame_cache`),
-:func:`install` makes the reader take every non-video key's window from **one** row read
+With the ``frame_cache`` backend selected (the same opt-in as :mod:`lerobot_lang.frame_cache`, whose
+``install`` calls :func:`install` with its name), it makes the reader take every non-video key's window from **one** row read
 (``hf_dataset.select_columns(keys)[rows]``, the rows all keys ask for, through lerobot's own torch
 transform) and the video
 keys' timestamps from the ``timestamp`` column, read once per reader. The values are the ones lerobot's
@@ -18,8 +18,6 @@ reads return (``tests/test_delta_rows.py``); every other backend keeps lerobot's
 from __future__ import annotations
 
 import torch
-
-from lerobot_lang.frame_cache import BACKEND
 
 
 def _relative(reader, absolute: list[int]) -> list[int]:
@@ -57,8 +55,8 @@ def timestamps_of(reader, absolute: list[int]) -> list[float]:
     return column[_relative(reader, absolute)].tolist()
 
 
-def install() -> None:
-    """Put the one-read paths in front of lerobot's ``DatasetReader`` methods, for ``frame_cache`` readers."""
+def install(backend: str) -> None:
+    """Put the one-read paths in front of lerobot's ``DatasetReader`` methods, for readers of ``backend``."""
     from lerobot.datasets.dataset_reader import DatasetReader
 
     lerobot_query = DatasetReader._query_hf_dataset
@@ -67,12 +65,12 @@ def install() -> None:
     lerobot_timestamps = DatasetReader._get_query_timestamps
 
     def _query_hf_dataset(self, query_indices):
-        if self._video_backend != BACKEND:
+        if self._video_backend != backend:
             return lerobot_query(self, query_indices)
         return query_rows_once(self, query_indices)
 
     def _get_query_timestamps(self, current_ts, query_indices=None):
-        if self._video_backend != BACKEND or query_indices is None:
+        if self._video_backend != backend or query_indices is None:
             return lerobot_timestamps(self, current_ts, query_indices)
         return {key: timestamps_of(self, query_indices[key]) if key in query_indices else [current_ts]
                 for key in self._meta.video_keys}

@@ -22,7 +22,10 @@ So the cache returns the pixels lerobot's decoder returns (``tests/test_frame_ca
 
 Depth videos, and every other backend name, go to lerobot's own decoder unchanged. :func:`install`
 (run when lerobot imports our plugin) puts :func:`decode_video_frames` in front of the one lerobot's
-dataset reader calls.
+dataset reader calls, and :mod:`lerobot_lang.delta_rows`' one-read delta windows in front of its
+column reads. A reader of this backend holds the name as :class:`BackendName`, so that a DataLoader
+worker started with ``spawn`` (lerobot-train's default, a fresh interpreter without our plugin)
+installs both when it unpickles the dataset.
 """
 
 from __future__ import annotations
@@ -130,13 +133,37 @@ def read_frames(video_path: Path | str, timestamps: list[float], tolerance_s: fl
     return out if return_uint8 else out.float() / 255
 
 
+class BackendName(str):
+    """``"frame_cache"`` as a dataset reader holds it: unpickling it (in a spawned loader process) installs the backend."""
+
+    def __reduce__(self):
+        return _installed_name, (str(self),)
+
+
+def _installed_name(name: str) -> BackendName:
+    install()
+    return BackendName(name)
+
+
 def install() -> None:
-    """Make ``--dataset.video_backend=frame_cache`` reach :func:`read_frames` in lerobot's dataset reader."""
+    """Make ``--dataset.video_backend=frame_cache`` reach :func:`read_frames` and the one-read delta windows
+    in lerobot's dataset reader, in this process and in the loader processes it spawns."""
     from lerobot.datasets import dataset_reader
 
+    from lerobot_lang import delta_rows
+
+    delta_rows.install(BACKEND)
     lerobot_decode = dataset_reader.decode_video_frames
     if getattr(lerobot_decode, "frame_cache", False):
         return
+    lerobot_init = dataset_reader.DatasetReader.__init__
+
+    def __init__(self, *args, **kwargs):
+        lerobot_init(self, *args, **kwargs)
+        if self._video_backend == BACKEND:
+            self._video_backend = BackendName(BACKEND)
+
+    dataset_reader.DatasetReader.__init__ = __init__
 
     def decode_video_frames(video_path, timestamps, tolerance_s, backend=None, return_uint8=False, is_depth=False):
         if backend == BACKEND and not is_depth:

@@ -4,11 +4,10 @@
 registers the env and the policy configs.
 """
 
-from lerobot_lang import delta_rows, frame_cache, video_backend
+from lerobot_lang import frame_cache, video_backend
 
 video_backend.install()  # one line instead of torchcodec's traceback on machines without FFmpeg
-frame_cache.install()  # --dataset.video_backend=frame_cache: decoded frames cached on disk
-delta_rows.install()  # ... and a sample's delta window read in one table read
+frame_cache.install()  # --dataset.video_backend=frame_cache: decoded frames on disk, delta windows in one read
 
 import lerobot_lang.envs  # noqa: E402, F401  registers the gym id
 import lerobot_lang.envs.configs  # noqa: E402, F401  registers --env.type=lang_tabletop

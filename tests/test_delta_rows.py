@@ -31,7 +31,6 @@ def _windows(root, backend, episodes=None):
 def test_one_read_windows_equal_lerobots_per_key_reads(build, episodes, tmp_path, monkeypatch):
     monkeypatch.setenv(frame_cache.ENV_VAR, str(tmp_path / "cache"))
     frame_cache.install()
-    delta_rows.install()
     lerobot = _windows(build, "pyav", episodes)
     ours = _windows(build, frame_cache.BACKEND, episodes)
     assert len(lerobot) == len(ours) > 20
@@ -46,9 +45,26 @@ def test_one_read_windows_equal_lerobots_per_key_reads(build, episodes, tmp_path
 
 
 def test_other_backends_keep_lerobots_reads(build, monkeypatch):
-    delta_rows.install()
-    delta_rows.install()  # idempotent
+    frame_cache.install()
+    frame_cache.install()  # idempotent
     calls = []
     monkeypatch.setattr(delta_rows, "query_rows_once", lambda *a: calls.append(a) or {})
     _windows(build, "pyav")[5]
     assert calls == []
+
+
+def test_spawned_loader_processes_install_the_backend_themselves(build, tmp_path, monkeypatch):
+    """lerobot-train starts DataLoader workers with spawn: a fresh interpreter without our plugin."""
+    monkeypatch.setenv(frame_cache.ENV_VAR, str(tmp_path / "cache"))
+    frame_cache.install()
+    ours = _windows(build, frame_cache.BACKEND)
+    assert isinstance(ours.reader._video_backend, frame_cache.BackendName)
+    from lerobot.utils.collate import lerobot_collate_fn
+
+    loader = torch.utils.data.DataLoader(ours, batch_size=4, num_workers=1, multiprocessing_context="spawn",
+                                         collate_fn=lerobot_collate_fn)
+    batch = next(iter(loader))
+    expected = lerobot_collate_fn([_windows(build, "pyav")[i] for i in range(4)])
+    for key, value in expected.items():
+        if isinstance(value, torch.Tensor):
+            assert torch.equal(value, batch[key]), key
