@@ -8,9 +8,9 @@ frame-pair sample costs 35 ms that way against 2.6 ms for a single frame, and 61
 ``datasets.Features.copy`` (issue 15, ``benchmarks/profile_sample_loading.py``).
 
 With the ``frame_cache`` backend selected (the same opt-in as :mod:`lerobot_lang.frame_cache`, whose
-``install`` calls :func:`install` with its name), it makes the reader take every non-video key's window from **one** row read
-(``hf_dataset.select_columns(keys)[rows]``, the rows all keys ask for, through lerobot's own torch
-transform) and the video
+``install`` calls :func:`install` with its name), it makes the reader take the keys that share a window
+from **one** row read (``hf_dataset.select_columns(keys)[rows]``, through lerobot's own torch
+transform: one read for FCVN's frame pair, one for an action chunk) and the video
 keys' timestamps from the ``timestamp`` column, read once per reader. The values are the ones lerobot's
 reads return (``tests/test_delta_rows.py``); every other backend keeps lerobot's reads unchanged.
 """
@@ -26,14 +26,17 @@ def _relative(reader, absolute: list[int]) -> list[int]:
 
 
 def query_rows_once(reader, query_indices: dict[str, list[int]]) -> dict[str, torch.Tensor]:
-    """Each non-video key's window, stacked as lerobot stacks it, from one read of the rows they need."""
-    keys = [k for k in query_indices if k not in reader._meta.video_keys]
-    rows = sorted({i for k in keys for i in query_indices[k]})
-    if not rows:
-        return {}
-    batch = _columns(reader, keys)[_relative(reader, rows)]
-    where = {row: n for n, row in enumerate(rows)}
-    return {k: torch.stack([batch[k][where[i]] for i in query_indices[k]]) for k in keys}
+    """Each non-video key's window, stacked as lerobot stacks it: one read per distinct window (FCVN's
+    frame pair on the observations, its action chunk on the action), of those keys' columns only."""
+    windows: dict[tuple[int, ...], list[str]] = {}
+    for key, rows in query_indices.items():
+        if key not in reader._meta.video_keys:
+            windows.setdefault(tuple(rows), []).append(key)
+    result = {}
+    for rows, keys in windows.items():
+        batch = _columns(reader, keys)[_relative(reader, list(rows))]
+        result.update({k: torch.stack(batch[k]) for k in keys})
+    return result
 
 
 def _columns(reader, keys: list[str]):

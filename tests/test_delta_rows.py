@@ -18,21 +18,24 @@ def build(request, tmp_path_factory):
     return build_sim("pick", 2, 0, out, camera_size=(16, 16), image_storage=request.param).out
 
 
-def _windows(root, backend, episodes=None):
+CHUNK = [0.05 * k for k in range(5)]  # an action chunk: the next 5 steps, padded at each episode's end
+
+
+def _windows(root, backend, episodes=None, action_window=WINDOW):
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
     meta = LeRobotDatasetMetadata("local/pick", root=root)
-    keys = [k for k in meta.features if k.startswith("observation.")] + ["action"]
+    windows = {k: WINDOW for k in meta.features if k.startswith("observation.")}
     return LeRobotDataset("local/pick", root=root, episodes=episodes, video_backend=backend,
-                          delta_timestamps={k: WINDOW for k in keys})
+                          delta_timestamps={**windows, "action": action_window})
 
 
-@pytest.mark.parametrize("episodes", [None, [1]])
-def test_one_read_windows_equal_lerobots_per_key_reads(build, episodes, tmp_path, monkeypatch):
+@pytest.mark.parametrize("episodes,action_window", [(None, WINDOW), ([1], WINDOW), (None, CHUNK)])
+def test_one_read_windows_equal_lerobots_per_key_reads(build, episodes, action_window, tmp_path, monkeypatch):
     monkeypatch.setenv(frame_cache.ENV_VAR, str(tmp_path / "cache"))
     frame_cache.install()
-    lerobot = _windows(build, "pyav", episodes)
-    ours = _windows(build, frame_cache.BACKEND, episodes)
+    lerobot = _windows(build, "pyav", episodes, action_window)
+    ours = _windows(build, frame_cache.BACKEND, episodes, action_window)
     assert len(lerobot) == len(ours) > 20
     for i in list(range(4)) + list(range(len(ours) - 3, len(ours))):  # padded starts, the episode's end
         a, b = lerobot[i], ours[i]
