@@ -17,13 +17,14 @@ BIN = Path(sys.executable).parent
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "train"
 
 
-def test_languagepolicies_replays_its_two_training_demos(tmp_path):
-    data = build_sim("pick", 2, 0, tmp_path / "demos", camera_size=(32, 32), cameras=()).out
+def train_and_replay(tmp_path: Path, config: str, steps: int, flags: list[str] = (), **build) -> dict:
+    """Train ``config`` on 2 pick demos for ``steps`` steps, then replay them closed loop on their scenes."""
+    data = build_sim("pick", 2, 0, tmp_path / "demos", camera_size=(32, 32), **build).out
     seeds = "[" + ",".join(str(e["info"]["expert_seed"]) for e in read_episode_entries(data)) + "]"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
-    train = [BIN / "lerobot-train", f"--config_path={CONFIGS / 'lp_tabletop_pick.yaml'}", "--dataset.repo_id=local/demos",
-             f"--dataset.root={data}", "--steps=1500", "--save_freq=1500", "--log_freq=500", "--env_eval_freq=0",
-             f"--output_dir={tmp_path / 'train'}"]
+    train = [BIN / "lerobot-train", f"--config_path={CONFIGS / config}", "--dataset.repo_id=local/demos",
+             f"--dataset.root={data}", f"--steps={steps}", f"--save_freq={steps}", "--log_freq=500", "--env_eval_freq=0",
+             "--dataset.video_backend=frame_cache", f"--output_dir={tmp_path / 'train'}", *flags]
     done = subprocess.run([str(a) for a in train], capture_output=True, text=True, env=env, timeout=600)
     assert done.returncode == 0, done.stderr[-2000:]
     bench = [BIN / "lerobot-lang", "bench", "lp", "--policy", tmp_path / "train/checkpoints/last/pretrained_model",
@@ -32,5 +33,9 @@ def test_languagepolicies_replays_its_two_training_demos(tmp_path):
              "--policy-arg=--env.observation_width=32"]
     done = subprocess.run([str(a) for a in bench], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
-    table = json.loads((tmp_path / "bench" / "results.json").read_text())["protocols"]["benign"]
+    return json.loads((tmp_path / "bench" / "results.json").read_text())["protocols"]["benign"]
+
+
+def test_languagepolicies_replays_its_two_training_demos(tmp_path):
+    table = train_and_replay(tmp_path, "lp_tabletop_pick.yaml", 1500, cameras=())
     assert table["episodes"] == 2 and table["success"] == 1.0, table

@@ -16,6 +16,8 @@ policy:
   backbone: small
   image_size: 64
   residual_action: true    # predict the change from the current joints (not Deb's; RESULTS.md, issue 15 memorise)
+  chunk_size: 10           # ACT's action chunks (not Deb's): 3 / 10 replayed vs 1 / 10 without (RESULTS.md, issue 15)
+  n_action_steps: 10
 env:
   type: lang_tabletop
   task: pick
