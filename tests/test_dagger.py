@@ -25,14 +25,23 @@ ENV = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
 class HoldStill:
     """A learner that commands the joints it measures: it never moves."""
 
-    resets = 0
+    resets = calls = 0
 
     def reset(self):
         self.resets += 1
 
     def __call__(self, frame, sentence):
         assert set(frame) == {"observation.state", "observation.objects"} and sentence
+        self.calls += 1
         return np.asarray(frame["observation.state"], dtype=np.float32)
+
+
+def test_the_learner_sees_every_frame_also_where_the_expert_acts():
+    """A stateful policy (FCVN's frame pair, an action chunk, a recurrent state) must follow each step."""
+    learner = HoldStill()
+    record = collect_episode("pick", 5, camera_size=(32, 32), cameras=(), learner=learner, beta=0.5)
+    actors = record.frames[ACTOR_FEATURE]
+    assert 0 < (actors == ACTOR_POLICY).sum() < len(actors) and learner.calls == len(actors)
 
 
 def test_with_beta_one_the_expert_acts_throughout_and_the_demo_is_the_clean_one():

@@ -32,7 +32,8 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
     from the measured joints when they drift too far, ``ExpertController(replan_on_drift=True)``).
 
     With a ``learner`` it is a DAgger rollout (Ross et al. 2011): at each step the expert acts with
-    probability ``beta`` and the learner otherwise; every frame's label is still the expert's action
+    probability ``beta`` and the learner otherwise (the learner is asked at every step, so that its
+    own state follows the episode, and its command is executed where it acts); every frame's label is still the expert's action
     at the visited state (replanned from the measured joints as for DART), and the
     :data:`ACTOR_FEATURE` column says who acted. ``record.success`` is then the env's success alone:
     a rollout the expert could not finish (an IK failure from a state the learner led to) keeps the
@@ -55,8 +56,10 @@ def collect_episode(task: str, seed: int, camera_size=(128, 128), protocol: Prot
                 actor = ACTOR_EXPERT if learner is None or mixing.random() < beta else ACTOR_POLICY
                 _append_frame(frames, obs, action, cameras, actor)
                 phases.append(phase)
-                executed = (dart_action(action, expert_noise, noise) if actor == ACTOR_EXPERT
-                            else learner(_last_frame(frames, cameras), env.task_description))
+                # the learner sees every frame, also where the expert acts: FCVN's frame pair, an action
+                # chunk's queue and a recurrent state must follow the episode step by step
+                proposal = None if learner is None else learner(_last_frame(frames, cameras), env.task_description)
+                executed = dart_action(action, expert_noise, noise) if actor == ACTOR_EXPERT else proposal
                 obs, _, terminated, _, info = env.step(executed)
                 if terminated:
                     break
