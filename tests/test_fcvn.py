@@ -73,6 +73,19 @@ def tiny_dataset(tmp_path_factory) -> Path:
     return out
 
 
+def fit(policy: FCVNPolicy, batch: dict, steps: int) -> tuple[list[float], dict]:
+    """``steps`` Adam steps on one batch: the losses, and the last step's info."""
+    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
+    losses = []
+    for _ in range(steps):
+        loss, info = policy.forward(batch)
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+        losses.append(loss.item())
+    return losses, info
+
+
 def dataset_meta(root: Path):
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
 
@@ -202,14 +215,7 @@ def test_chunks_train_on_lerobots_action_window_without_the_padded_steps(tiny_da
         loss, _ = policy.forward(batch, reduction="none")
     assert loss[:2] == pytest.approx(per_step[:2].mean(-1).tolist(), rel=1e-5)
     assert loss[2].item() == pytest.approx(per_step[2, :2].mean().item(), rel=1e-5)  # padded steps left out
-    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
-    losses = []
-    for _ in range(10):
-        loss, _ = policy.forward(batch)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        losses.append(loss.item())
+    losses, _ = fit(policy, batch, 10)
     assert losses[-1] < 0.7 * losses[0], losses
 
 
@@ -294,14 +300,7 @@ def test_training_on_lerobot_frame_pairs(tiny_dataset):
     assert torch.equal(first[CAMERA][0], first[CAMERA][1])  # lerobot repeats frame 0 as t-1, as select_action does
     pre, _ = make_pre_post_processors(policy.config, dataset_stats=meta.stats)
     batch = pre(lerobot_collate_fn([dataset[i] for i in (0, 5, 30, 50)]))
-    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
-    losses = []
-    for _ in range(12):
-        loss, info = policy.forward(batch)
-        optimizer.zero_grad()
-        loss.backward()
-        optimizer.step()
-        losses.append(loss.item())
+    losses, info = fit(policy, batch, 12)
     assert set(info) == {"mse_loss", "attention_loss"} and info["attention_loss"] > 0
     assert policy.model.lp.attention.w1.weight.grad.abs().sum() > 0  # trained jointly
     assert losses[-1] < 0.7 * losses[0], losses
