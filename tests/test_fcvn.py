@@ -193,6 +193,26 @@ def test_a_chunk_is_executed_for_n_action_steps_while_the_frame_features_follow_
         make_config(chunk_size=2, n_action_steps=3)
 
 
+def test_temporal_ensembling_averages_every_chunks_prediction_for_a_step():
+    coeff = 0.5
+    policy = make_policy(conditioning="language", chunk_size=3, residual_action=True, temporal_ensemble_coeff=coeff)
+    a, b = frames(2)
+    with torch.no_grad():
+        feature = {name: policy.model.trunk(x) for name, x in (("a", a), ("b", b))}
+        condition, _ = policy._first_frame_condition(observation(a), 1)
+        state = observation(a)[OBS_STATE]
+        first = policy.model.act(feature["a"], feature["a"], condition) + state[:, None]
+        second = policy.model.act(feature["a"], feature["b"], condition) + state[:, None]
+    assert torch.allclose(policy.select_action(observation(a)), first[:, 0], atol=1e-6)
+    w_old, w_new = 1.0, torch.exp(torch.tensor(-coeff))  # exp(-coeff * i), i = 0 the oldest prediction
+    blended = (w_old * first[:, 1] + w_new * second[:, 0]) / (w_old + w_new)
+    assert torch.allclose(policy.select_action(observation(b)), blended, atol=1e-5)
+    policy.reset()
+    assert torch.allclose(policy.select_action(observation(a)), first[:, 0], atol=1e-6)
+    with pytest.raises(ValueError, match="n_action_steps=1"):
+        make_config(chunk_size=4, n_action_steps=2, temporal_ensemble_coeff=0.01)
+
+
 def test_chunks_train_on_lerobots_action_window_without_the_padded_steps(tiny_dataset):
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
@@ -279,6 +299,21 @@ def test_backbone_weights_come_only_from_a_given_torchvision_file(tmp_path):
     assert torch.equal(trunk.body[0].weight, net.conv1.weight)
     assert torch.equal(trunk.body[7][1].bn2.running_var, net.layer4[1].bn2.running_var)
     assert not torch.equal(make_policy().model.trunk.body[0].weight, net.conv1.weight)  # default: random init
+
+
+@pytest.mark.parametrize(("pooling", "width"), [("mean", 128), ("spatial_softmax", 128), ("flatten", 128 * 2 * 2)])
+def test_the_small_trunks_pooling_sets_its_feature_width_and_keypoints_follow_the_image(pooling, width):
+    policy = make_policy(conditioning="language", backbone="small", small_pooling=pooling)
+    trunk = policy.model.trunk
+    assert trunk.features == width and policy.model.image_mlp[0].in_features == 2 * width
+    a, = frames(1)
+    assert trunk(a).shape == (1, width)
+    action = policy.select_action(observation(a))
+    assert action.shape == (1, 7) and torch.isfinite(action).all()
+    if pooling == "spatial_softmax":  # (x, y) expected positions in [-1, 1]
+        assert trunk(a).abs().max() <= 1.0
+    with pytest.raises(ValueError, match="small_pooling"):
+        make_config(backbone="small", small_pooling="max")
 
 
 # ---------------------------------------------------------------------------------------- training

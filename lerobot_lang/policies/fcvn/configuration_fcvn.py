@@ -25,6 +25,7 @@ from lerobot_lang.policies.common.processor_minmax import minmax_normalization_m
 
 CONDITIONINGS = ("language", "attention")
 BACKBONES = ("resnet18", "small")
+SMALL_POOLINGS = ("mean", "spatial_softmax", "flatten")
 # Fig. 7 (attention): 1024 -> 512 -> 256 -> 128 -> 44, [. ; att 44] -> 32 -> 7.
 PAPER_ATTENTION_IMAGE_DIMS = (512, 256, 128, 44)
 PAPER_ATTENTION_HEAD_DIMS = (32,)
@@ -77,6 +78,10 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
     n_action_steps: int = 1
     """Commands of each predicted chunk executed before the next prediction (1 ≤ n ≤ ``chunk_size``);
     the frame features are still taken every step, so the next prediction sees frames (t-1, t)."""
+    temporal_ensemble_coeff: float | None = None
+    """ACT's temporal ensembling (Zhao et al. 2023, Algorithm 2; lerobot's ``ACTTemporalEnsembler``): a
+    new chunk every step, and each command the weighted mean of every chunk's prediction for that step,
+    weights exp(-coeff·i) with i = 0 the oldest (ACT: 0.01). Needs ``n_action_steps`` = 1. None: off."""
 
     conditioning: str = "attention"
     """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a
@@ -92,6 +97,11 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
     backbone: str = "resnet18"
     """The image trunk: "resnet18" (the paper's, Fig. 7/8) or "small" (the CPU preset's four-conv
     trunk, 128 features: ``configs/train/fcvn_tabletop_pick_cpu.yaml``)."""
+    small_pooling: str = "mean"
+    """How the "small" trunk turns its last (128, side/16, side/16) map into a vector: "mean" (global
+    average, 128 features), "spatial_softmax" (lerobot's ``SpatialSoftmax``: each of 64 learned
+    keypoints' expected image position, 128 features; Levine et al. 2016 / Finn et al. 2016, kept
+    for *where* things are) or "flatten" (the whole map)."""
     backbone_weights_path: str | None = None
     """Optional torchvision ResNet-18 state dict (e.g. ImageNet's ``resnet18-f37072fd.pth``), read
     when a fresh policy is built (``backbone="resnet18"`` only). None: random initialisation (nothing
@@ -138,10 +148,15 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
             raise ValueError(f"conditioning must be one of {CONDITIONINGS}, got {self.conditioning!r}")
         if self.backbone not in BACKBONES:
             raise ValueError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
+        if self.small_pooling not in SMALL_POOLINGS:
+            raise ValueError(f"small_pooling must be one of {SMALL_POOLINGS}, got {self.small_pooling!r}")
         if self.backbone_weights_path and self.backbone != "resnet18":
             raise ValueError(f"backbone_weights_path is a ResNet-18 state dict; backbone is {self.backbone!r}")
         if not 1 <= self.n_action_steps <= self.chunk_size:
             raise ValueError(f"need 1 <= n_action_steps <= chunk_size, got {self.n_action_steps} and {self.chunk_size}")
+        if self.temporal_ensemble_coeff is not None and self.n_action_steps != 1:
+            raise ValueError("temporal_ensemble_coeff predicts a chunk every step: it needs n_action_steps=1, "
+                             f"got {self.n_action_steps}")
         low = 32 if self.backbone == "resnet18" else 16
         if self.image_size < low:
             raise ValueError(f"image_size must be >= {low} ({self.backbone} downsamples {low}x), got {self.image_size}")

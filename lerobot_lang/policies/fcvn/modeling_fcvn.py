@@ -22,6 +22,8 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 from torchvision.models import resnet18
 
+from lerobot.policies.act.modeling_act import ACTTemporalEnsembler
+from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
@@ -68,28 +70,33 @@ SMALL_WIDTHS = (16, 32, 64, 128)
 
 class SmallConvTrunk(nn.Module):
     """The CPU preset's trunk (``backbone="small"``): four 3x3 stride-2 convs (16-32-64-128, BatchNorm,
-    ReLU) and a global average pool: (N, 3, H, W) in [0, 1] -> (N, 128), about 1/60 of ResNet-18's
-    multiply-adds at the same input size. Not the paper's: a size for training on one CPU core."""
+    ReLU), then the last (128, side/16, side/16) map pooled (``small_pooling``): (N, 3, H, W) in [0, 1]
+    -> (N, features), about 1/60 of ResNet-18's multiply-adds at the same input size. Not the paper's:
+    a size for training on one CPU core."""
 
-    features = SMALL_WIDTHS[-1]
-
-    def __init__(self, image_size: int):
+    def __init__(self, image_size: int, pooling: str = "mean"):
         super().__init__()
         layers, channels = [], 3
         for width in SMALL_WIDTHS:
             layers += [nn.Conv2d(channels, width, 3, stride=2, padding=1, bias=False), nn.BatchNorm2d(width), nn.ReLU()]
             channels = width
-        self.body = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1))
+        self.body = nn.Sequential(*layers)
+        side = -(-image_size // 2 ** len(SMALL_WIDTHS))  # each stride-2 conv (padding 1) halves, rounding up
+        if pooling == "mean":
+            self.pool, self.features = nn.Sequential(nn.AdaptiveAvgPool2d(1), nn.Flatten()), channels
+        elif pooling == "spatial_softmax":
+            keypoints = channels // 2
+            self.pool = nn.Sequential(SpatialSoftmax((channels, side, side), num_kp=keypoints), nn.Flatten())
+            self.features = 2 * keypoints
+        else:
+            self.pool, self.features = nn.Flatten(), channels * side * side
         self.image_size = image_size
 
     def forward(self, images: Tensor) -> Tensor:
         side = self.image_size
         if images.shape[-2:] != (side, side):
             images = F.interpolate(images, size=(side, side), mode="bilinear", align_corners=False)
-        return self.body(images * 2 - 1).flatten(1)
-
-
-TRUNKS = {"resnet18": ResNetTrunk, "small": SmallConvTrunk}
+        return self.pool(self.body(images * 2 - 1))
 
 
 def _without_classifier(net: nn.Module) -> nn.Sequential:
@@ -139,7 +146,8 @@ class FCVNModel(nn.Module):
     def __init__(self, config: FCVNConfig):
         super().__init__()
         self.conditioning = config.conditioning
-        self.trunk = TRUNKS[config.backbone](config.image_size)
+        self.trunk = (SmallConvTrunk(config.image_size, config.small_pooling) if config.backbone == "small"
+                      else ResNetTrunk(config.image_size))
         image = config.image_widths
         self.image_mlp = dense_stack([2 * self.trunk.features, *image], relu_last=True)
         if config.conditioning == "language":
@@ -173,7 +181,7 @@ class FCVNPolicy(PreTrainedPolicy):
 
     Inference state (cleared by :meth:`reset`): the previous frame's ResNet feature, the episode's
     conditioning vector (computed once, on the first frame, §3.3 / §3.4) and, with ``chunk_size`` > 1,
-    the commands of the last chunk still to execute. ``last_attention`` holds the attention's softmax
+    the commands of the last chunk still to execute (or the temporal ensemble). ``last_attention`` holds the attention's softmax
     over the detection rows for ``conditioning="attention"``.
     """
 
@@ -215,14 +223,20 @@ class FCVNPolicy(PreTrainedPolicy):
         self._previous: Tensor | None = None
         self._condition: Tensor | None = None
         self._queue: list[Tensor] = []
+        self._ensembler = None
+        if self.config.temporal_ensemble_coeff is not None:
+            self._ensembler = ACTTemporalEnsembler(self.config.temporal_ensemble_coeff, self.config.chunk_size)
         self.last_attention: Tensor | None = None
 
     # ------------------------------------------------------------------------------ inference
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         """One control step: (B, 7) normalised next joints (the postprocessor unnormalises them): the
-        next command of the current chunk, a new chunk every ``n_action_steps`` steps."""
+        next command of the current chunk, a new chunk every ``n_action_steps`` steps (every step, averaged
+        with the earlier chunks' predictions for it, under ``temporal_ensemble_coeff``)."""
         chunk = self.predict_action_chunk(batch)  # also keeps this frame's feature as the next t-1
+        if self._ensembler is not None:
+            return self._ensembler.update(chunk)
         if not self._queue:
             self._queue = list(chunk[:, : self.config.n_action_steps].unbind(1))
         return self._queue.pop(0)
