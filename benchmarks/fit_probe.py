@@ -116,7 +116,8 @@ def _first_command(policy, batch) -> torch.Tensor:
                     else policy._episode_attention(batch["episode_index"], batch["task"]))
     state = batch[OBS_STATE]
     current = state[:, -1] if state.ndim == 3 else state
-    chunk = policy._command(policy.model.act(features[:, 0], features[:, 1], condition), current)
+    chunk = policy._command(policy.model.act(features[:, 0], features[:, 1], condition, policy._state_input(current)),
+                            current)
     return chunk[:, 0]
 
 

@@ -316,6 +316,22 @@ def test_the_small_trunks_pooling_sets_its_feature_width_and_keypoints_follow_th
         make_config(backbone="small", small_pooling="max")
 
 
+def test_state_input_feeds_the_joints_to_the_head():
+    policy = make_policy(conditioning="language", state_input=True)
+    a, = frames(1)
+    obs = observation(a)
+    moved = {**obs, OBS_STATE: obs[OBS_STATE] + 0.3}
+    first = policy.select_action(obs)
+    policy.reset()
+    assert not torch.allclose(first, policy.select_action(moved))  # absolute output: only the joints changed
+    assert policy.model.head[0].in_features == 16 + 64 + 7
+    blind = dict(FEATURES)
+    del blind[OBS_STATE]
+    with pytest.raises(ValueError, match="state_input=true"):
+        FCVNPolicy(FCVNConfig(input_features=blind, output_features=dict(ACTIONS), device="cpu", conditioning="language",
+                              state_input=True, **TINY))
+
+
 # ---------------------------------------------------------------------------------------- training
 
 

@@ -70,6 +70,10 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
     the joints need not be read off the pixels exactly. Needs the state to hold the action's joints
     with one shared min-max range (lang_tabletop's do). The CPU preset turns it on."""
 
+    state_input: bool = False
+    """Our addition (not Deb's, whose network sees only pixels; ACT and Diffusion Policy also read the
+    joints): the normalised joints q_t join the mainstream feature before the head, so where the arm is
+    comes from the state rather than from a few pixels of a 64² frame."""
     chunk_size: int = 1
     """Our addition (not Deb's; ACT's action chunks, Zhao et al. 2023): the head predicts the next
     ``chunk_size`` commands from frames (t-1, t), trained on lerobot's action window
@@ -187,6 +191,9 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
                 raise ValueError("residual_action=true adds the predicted change to the normalised joints: it needs "
                                  f"{OBS_STATE!r} to hold the action's joints with one shared min-max range; set "
                                  "--policy.residual_action=false")
+        if self.state_input and OBS_STATE not in self.input_features:
+            raise ValueError(f"state_input=true feeds the joints {OBS_STATE!r} to the head; the inputs are "
+                             f"{sorted(self.input_features)}: set --policy.state_input=false")
         if self.conditioning == "attention":
             if objects is None:  # LP's attention attends over detection rows: say what to do (one line)
                 raise ValueError(missing_detections_message("fcvn --policy.conditioning=attention"))

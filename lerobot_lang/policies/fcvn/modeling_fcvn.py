@@ -160,7 +160,8 @@ class FCVNModel(nn.Module):
             self.lp = LanguagePoliciesModel(attention_lp_config(config))
             condition_dim = config.attention_dim
         head = config.head_widths
-        self.head = dense_stack([image[-1] + condition_dim, *head], relu_last=False)  # h_t = linear5(.), no ReLU
+        state_dim = config.input_features[OBS_STATE].shape[0] if config.state_input else 0
+        self.head = dense_stack([image[-1] + condition_dim + state_dim, *head], relu_last=False)  # h_t = linear5(.), no ReLU
         self.out = nn.Linear(head[-1], config.action_dim * config.chunk_size)
         self.chunk_shape = (config.chunk_size, config.action_dim)
 
@@ -170,10 +171,12 @@ class FCVNModel(nn.Module):
             return self.language_dense(self.sentence(tasks)), None
         return self.lp.perceive(self.lp.encode(tasks), objects, start)
 
-    def act(self, previous: Tensor, current: Tensor, condition: Tensor) -> Tensor:
-        """ResNet features (B, 512) of frames t-1 and t plus the conditioning -> (B, chunk, 7) next joints."""
+    def act(self, previous: Tensor, current: Tensor, condition: Tensor, state: Tensor | None = None) -> Tensor:
+        """Trunk features (B, F) of frames t-1 and t plus the conditioning (and the joints q_t with
+        ``state_input``) -> (B, chunk, 7) next joints."""
         mainstream = self.image_mlp(torch.cat([previous, current], dim=-1))
-        return self.out(self.head(torch.cat([mainstream, condition], dim=-1))).view(-1, *self.chunk_shape)
+        inputs = [mainstream, condition] if state is None else [mainstream, condition, state]
+        return self.out(self.head(torch.cat(inputs, dim=-1))).view(-1, *self.chunk_shape)
 
 
 class FCVNPolicy(PreTrainedPolicy):
@@ -254,7 +257,12 @@ class FCVNPolicy(PreTrainedPolicy):
         self._previous = current
         if self._queue:  # mid-chunk: the features are kept, the head is not needed
             return torch.stack(self._queue, dim=1)
-        return self._command(self.model.act(previous, current, self._condition), batch.get(OBS_STATE))
+        state = batch.get(OBS_STATE)
+        return self._command(self.model.act(previous, current, self._condition, self._state_input(state)), state)
+
+    def _state_input(self, state: Tensor | None) -> Tensor | None:
+        """q_t for the head with ``state_input``, else None."""
+        return state if self.config.state_input else None
 
     def _command(self, output: Tensor, state: Tensor | None) -> Tensor:
         """The network's (B, chunk, 7) output as commands: itself, or changes from the joints q_t (residual_action)."""
@@ -286,7 +294,8 @@ class FCVNPolicy(PreTrainedPolicy):
             info["attention_loss"] = attention_loss.detach().mean().item()
         state = batch.get(OBS_STATE)
         current_state = state[:, -1] if state is not None and state.ndim == 3 else state  # q_t of (t-1, t)
-        prediction = self._command(self.model.act(features[:, 0], features[:, 1], condition), current_state)
+        output = self.model.act(features[:, 0], features[:, 1], condition, self._state_input(current_state))
+        prediction = self._command(output, current_state)
         mse = self._chunk_mse(prediction, batch)
         info["mse_loss"] = mse.detach().mean().item()
         total = mse + self._attention_weight() * attention_loss
