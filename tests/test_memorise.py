@@ -17,10 +17,8 @@ BIN = Path(sys.executable).parent
 CONFIGS = Path(__file__).resolve().parents[1] / "configs" / "train"
 
 
-def train_and_replay(tmp_path: Path, config: str, steps: int, flags: list[str] = (), eval_flags: list[str] = (),
-                     **build) -> dict:
-    """Train ``config`` on 2 pick demos for ``steps`` steps, then replay them closed loop on their scenes
-    (``eval_flags``: more ``lerobot-eval`` flags, e.g. ``--policy.temporal_ensemble_coeff=0.01``)."""
+def train_and_replay(tmp_path: Path, config: str, steps: int, flags: list[str] = (), **build) -> dict:
+    """Train ``config`` on 2 pick demos for ``steps`` steps, then replay them closed loop on their scenes."""
     data = build_sim("pick", 2, 0, tmp_path / "demos", camera_size=(32, 32), **build).out
     seeds = "[" + ",".join(str(e["info"]["expert_seed"]) for e in read_episode_entries(data)) + "]"
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1"}
@@ -32,7 +30,7 @@ def train_and_replay(tmp_path: Path, config: str, steps: int, flags: list[str] =
     bench = [BIN / "lerobot-lang", "bench", "lp", "--policy", tmp_path / "train/checkpoints/last/pretrained_model",
              "--out", tmp_path / "bench", "--task", "pick", "--protocols", "benign", "--episodes", "2", "--batch-size", "1",
              f"--policy-arg=--env.scene_seeds={seeds}", "--policy-arg=--env.observation_height=32",
-             "--policy-arg=--env.observation_width=32", *(f"--policy-arg={f}" for f in eval_flags)]
+             "--policy-arg=--env.observation_width=32"]
     done = subprocess.run([str(a) for a in bench], capture_output=True, text=True, env=env, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     return json.loads((tmp_path / "bench" / "results.json").read_text())["protocols"]["benign"]
@@ -45,9 +43,8 @@ def test_languagepolicies_replays_its_two_training_demos(tmp_path):
 
 def test_fcvn_replays_its_two_training_demos_from_pixels(tmp_path):
     # the image policy's proof: lossless frames (the env's renders bit for bit), FCVN-language in its CPU
-    # preset (spatial-softmax trunk, joints in the head, action chunks), temporal ensembling at replay
+    # preset (spatial-softmax trunk, joints in the head, action chunks blended by temporal ensembling)
     flags = ["--policy.conditioning=language", "--policy.image_size=32", "--env.observation_height=32",
              "--env.observation_width=32"]
-    table = train_and_replay(tmp_path, "fcvn_tabletop_pick_cpu.yaml", 1500, flags, image_storage="png",
-                             eval_flags=["--policy.temporal_ensemble_coeff=0.01", "--policy.n_action_steps=1"])
+    table = train_and_replay(tmp_path, "fcvn_tabletop_pick_cpu.yaml", 1500, flags, image_storage="png")
     assert table["episodes"] == 2 and table["success"] == 1.0, table

@@ -1,8 +1,8 @@
 # CPU preset of FCVN (issue 15, item 3): the four-conv trunk (backbone: small, 128 features) instead of
 # ResNet-18, frames resized to 64x64, 32 samples a step; the paper's sizes are fcvn_tabletop_pick.yaml with
 # --policy.image_size=224. Frames through the decoded-frame cache. The network predicts
-# the next command's change from the joints (residual_action), not the command. At replay, ACT's
-# temporal ensembling (--policy.temporal_ensemble_coeff=0.01 --policy.n_action_steps=1) is optional.
+# the next command's change from the joints (residual_action), not the command, ten commands at a
+# time, blended at replay by ACT's temporal ensembling.
 #   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
 #   lerobot-train --config_path configs/train/fcvn_tabletop_pick_cpu.yaml
 dataset:
@@ -21,7 +21,8 @@ policy:
   optimizer_lr: 0.001      # 1e-4 fits 10 demos 3x slower (benchmarks/fit_probe.py, RESULTS.md)
   residual_action: true    # predict the change from the current joints (not Deb's; RESULTS.md, issue 15 memorise)
   chunk_size: 10           # ACT's action chunks (not Deb's): 3 / 10 replayed vs 1 / 10 without (RESULTS.md, issue 15)
-  n_action_steps: 10
+  n_action_steps: 1         # a chunk every step, blended by ACT's temporal ensembling:
+  temporal_ensemble_coeff: 0.01  # FCVN-attention replays 8 / 10 with it, 4 / 10 without (RESULTS.md)
 env:
   type: lang_tabletop
   task: pick
