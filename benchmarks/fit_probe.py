@@ -8,7 +8,8 @@ once and kept; the policy then trains on random batches of them with its own opt
 lerobot-train's loader in the way, and every ``--report-every`` seconds prints the loss and the first
 command's error in radians over *all* frames (teacher-forced, eval mode): the number a policy must
 bring far below one step of the demo (≈ 0.023 rad) to replay it closed loop. Variants of one policy are
-compared by running this with different ``--set`` overrides on the same dataset and budget.
+compared by running this with different ``--set`` overrides on the same dataset and budget. The
+first-command error reads FCVN's model (``--config configs/train/fcvn_*.yaml``).
 """
 
 from __future__ import annotations
