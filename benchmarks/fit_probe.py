@@ -9,7 +9,7 @@ lerobot-train's loader in the way, and every ``--report-every`` seconds prints t
 command's error in radians over *all* frames (teacher-forced, eval mode): the number a policy must
 bring far below one step of the demo (≈ 0.023 rad) to replay it closed loop. Variants of one policy are
 compared by running this with different ``--set`` overrides on the same dataset and budget. The
-first-command error reads FCVN's model (``--config configs/train/fcvn_*.yaml``).
+first-command error is FCVN's ``training_chunk`` (``--config configs/train/fcvn_*.yaml``).
 """
 
 from __future__ import annotations
@@ -65,7 +65,8 @@ def main() -> None:
                              delta_timestamps=resolve_delta_timestamps(cfg, meta))
     samples = [dataset[i] for i in range(len(dataset))]
     pre, _ = make_pre_post_processors(cfg, dataset_stats=meta.stats)
-    optimizer = cfg.get_optimizer_preset().build(policy.get_optim_params())
+    preset = cfg.get_optimizer_preset()
+    optimizer = preset.build(policy.get_optim_params())
     stats = meta.stats[ACTION]
     half_span = torch.tensor((np.asarray(stats["max"]) - np.asarray(stats["min"])) / 2, dtype=torch.float32)
 
@@ -76,7 +77,7 @@ def main() -> None:
         with torch.no_grad():
             for start in range(0, len(samples), 64):
                 batch = pre(lerobot_collate_fn(samples[start:start + 64]))
-                prediction = _first_command(policy, batch)
+                prediction = policy.training_chunk(batch)[0][:, 0]
                 target = batch[ACTION][:, 0] if batch[ACTION].ndim == 3 else batch[ACTION]
                 errors.append(((prediction - target).abs() * half_span)[:, :6])
         policy.train()
@@ -90,7 +91,7 @@ def main() -> None:
         loss, _ = policy.forward(batch)
         optimizer.zero_grad()
         loss.backward()
-        torch.nn.utils.clip_grad_norm_(policy.parameters(), cfg.get_optimizer_preset().grad_clip_norm)
+        torch.nn.utils.clip_grad_norm_(policy.parameters(), preset.grad_clip_norm)
         optimizer.step()
         steps += 1
         losses.append(loss.item())
@@ -104,22 +105,6 @@ def main() -> None:
             if now - began >= args.seconds:
                 break
     print(json.dumps({"config": args.config, "set": args.set, "frames": len(samples), "rows": rows}))
-
-
-def _first_command(policy, batch) -> torch.Tensor:
-    """The policy's first predicted command for a training batch (normalised), teacher-forced."""
-    from lerobot.utils.constants import OBS_STATE
-
-    frames = batch[policy.config.camera_key]
-    b = frames.shape[0]
-    features = policy.model.trunk(frames.flatten(0, 1)).view(b, 2, -1)
-    condition, _ = (policy.model.condition(batch["task"], None, None) if policy.config.conditioning == "language"
-                    else policy._episode_attention(batch["episode_index"], batch["task"]))
-    state = batch[OBS_STATE]
-    current = state[:, -1] if state.ndim == 3 else state
-    chunk = policy._command(policy.model.act(features[:, 0], features[:, 1], condition, policy._state_input(current)),
-                            current)
-    return chunk[:, 0]
 
 
 if __name__ == "__main__":

@@ -281,25 +281,31 @@ class FCVNPolicy(PreTrainedPolicy):
     # ------------------------------------------------------------------------------ training
     def forward(self, batch: dict[str, Tensor], reduction: str = "mean") -> tuple[Tensor, dict]:
         """MSE of the next joints (§4.4) on frame pairs (B, 2, ...), plus LP's attention loss when jointly trained."""
+        prediction, attention_loss = self.training_chunk(batch)
+        info: dict[str, float] = {}
+        if self.config.conditioning == "attention":
+            info["attention_loss"] = attention_loss.detach().mean().item()
+        mse = self._chunk_mse(prediction, batch)
+        info["mse_loss"] = mse.detach().mean().item()
+        total = mse + self._attention_weight() * attention_loss
+        return (total if reduction == "none" else total.mean()), info
+
+    def training_chunk(self, batch: dict[str, Tensor]) -> tuple[Tensor, Tensor]:
+        """Teacher-forced commands (B, chunk, 7) for a training batch of frame pairs, and the attention
+        cross-entropy (B,) (zeros for ``conditioning="language"``)."""
         frames = batch[self.config.camera_key]
         b = frames.shape[0]
         features = self.model.trunk(frames.flatten(0, 1)).view(b, 2, -1)
         tasks = batch_tasks(batch, b)
-        info: dict[str, float] = {}
         attention_loss = frames.new_zeros(b)
         if self.config.conditioning == "language":
             condition, _ = self.model.condition(tasks, None, None)
         else:
             condition, attention_loss = self._episode_attention(batch["episode_index"], tasks)
-            info["attention_loss"] = attention_loss.detach().mean().item()
         state = batch.get(OBS_STATE)
         current_state = state[:, -1] if state is not None and state.ndim == 3 else state  # q_t of (t-1, t)
         output = self.model.act(features[:, 0], features[:, 1], condition, self._state_input(current_state))
-        prediction = self._command(output, current_state)
-        mse = self._chunk_mse(prediction, batch)
-        info["mse_loss"] = mse.detach().mean().item()
-        total = mse + self._attention_weight() * attention_loss
-        return (total if reduction == "none" else total.mean()), info
+        return self._command(output, current_state), attention_loss
 
     def _chunk_mse(self, prediction: Tensor, batch: dict[str, Tensor]) -> Tensor:
         """(B,) squared error per joint, averaged over the chunk's steps inside the episode."""
