@@ -125,7 +125,10 @@ def visual_outputs(policy, frame: torch.Tensor, task: torch.Tensor, class_ids: t
 
 
 def target_codes(batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-    from lerobot_lang.policies.common.vaegan.task_codes import target_class_ids, task_one_hot
+    from lerobot_lang.policies.common.vaegan.task_codes import (
+        target_class_ids,
+        task_one_hot,
+    )
 
     class_ids = target_class_ids(batch["task"], batch[OBJECTS])
     return class_ids, task_one_hot(class_ids)
