@@ -113,6 +113,25 @@ def test_state_token_starts_at_cls_changes_every_step_and_reset_clears_it():
     assert torch.equal(policy.select_action(obs), fresh.select_action(obs))
 
 
+@pytest.mark.parametrize("inference_memory", ["window", "carry"])
+def test_window_inference_forgets_what_came_before_the_training_window(inference_memory):
+    # two episodes that differ only before their last n_steps observations: a window policy then acts
+    # alike (training never shows it anything older); a carrying one still remembers the start
+    policies = [make_policy(n_steps=3, inference_memory=inference_memory) for _ in range(2)]
+    for policy, start in zip(policies, (-0.5, 0.5), strict=True):
+        for k in range(2):
+            policy.select_action(observation(state=torch.full((7,), start), image_seed=10 + k))
+    tails = [[policy.select_action(observation(state=torch.full((7,), 0.1 * k), image_seed=k)) for k in range(3)]
+             for policy in policies]
+    assert torch.equal(tails[0][-1], tails[1][-1]) == (inference_memory == "window")
+    assert not torch.equal(tails[0][0], tails[1][0])  # inside the window the start still counts
+
+
+def test_inference_memory_must_be_known():
+    with pytest.raises(ValueError, match="inference_memory"):
+        make_policy(inference_memory="forever")
+
+
 def test_only_the_sentence_changes_the_action():
     policy = make_policy()
     red = policy.select_action(observation("pick the red cup", batch=2))

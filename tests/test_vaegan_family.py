@@ -311,7 +311,7 @@ def test_changing_only_the_sentence_changes_the_action(policy_type):
 
 
 def test_inference_keeps_the_target_while_it_is_hidden_and_resets_the_memory():
-    policy = make_policy("vaegan_mdn", memory_reset_every=2)
+    policy = make_policy("vaegan_mdn", inference_memory="carry", memory_reset_every=2)
     policy.eval()
     obs = observation("pick the red cup")
     first = policy.select_action(obs)
@@ -319,6 +319,32 @@ def test_inference_keeps_the_target_while_it_is_hidden_and_resets_the_memory():
     second = policy.select_action(hidden)  # no detections at all: the episode's target is kept
     third = policy.select_action(obs)  # memory reset at step 2: same as the first step
     assert torch.equal(first, third) and not torch.equal(first, second)
+
+
+@pytest.mark.parametrize("inference_memory", ["window", "carry"])
+def test_window_inference_forgets_what_came_before_the_training_window(inference_memory):
+    # two episodes that differ only before their last sequence_length frames: a window policy then
+    # acts alike (training unrolls the LSTM over that many frames from zero); a carrying one does not
+    policies = [make_policy("vaegan_mdn", sequence_length=3, inference_memory=inference_memory).eval() for _ in range(2)]
+    for policy, seeds in zip(policies, ((1, 2), (3, 4)), strict=True):
+        for seed in seeds:
+            policy.select_action(observation(seed=seed))
+    tails = [[policy.select_action(observation(seed=seed)) for seed in (5, 6, 7)] for policy in policies]
+    assert torch.equal(tails[0][-1], tails[1][-1]) == (inference_memory == "window")
+    assert not torch.equal(tails[0][0], tails[1][0])
+
+
+def test_window_inference_pads_the_episode_start_with_its_first_frame_as_lerobot_does():
+    policy = make_policy("vaegan_mdn", sequence_length=3).eval()
+    obs = observation()
+    first = policy.select_action(obs)
+    with torch.no_grad():  # the unroll training makes on a window at the episode's first frame
+        task = policy._inference_task(obs)
+        mu, _ = policy.encode(policy._network_frames(obs[CAM]), task)
+        z, state = mu[:, None].expand(-1, 3, -1), obs[OBS_STATE][:, None].expand(-1, 3, -1)
+        logit_pi, means, _, _ = policy.motor(policy._motor_inputs(z, task, state))
+        expected = mdn_mode(logit_pi[:, -1], policy._command_means(means, state)[:, -1])
+    assert torch.allclose(first, expected, atol=1e-6)
 
 
 @pytest.mark.parametrize("policy_type", list(TYPES))

@@ -106,6 +106,18 @@ class ResidualActionFields:
         return mask + [1.0] * (action_dim - len(mask))
 
 
+INFERENCE_MEMORIES = ("window", "carry")
+"""How a recurrent policy's state reaches step t at inference (rvlnbert, the VAE-GAN family's LSTM):
+``window`` reruns the recurrence over the last training-window of observations from the initial
+state each step (what truncated-BPTT training shows the model); ``carry`` carries it over the
+episode (the papers')."""
+
+
+def check_inference_memory(value: str) -> None:
+    if value not in INFERENCE_MEMORIES:
+        raise ValueError(f"inference_memory must be one of {INFERENCE_MEMORIES}, got {value!r}")
+
+
 def missing_detections_message(what: str) -> str:
     """One line: ``what`` (e.g. "languagepolicies") needs ``observation.objects``, its layout, how to make it."""
     fields = ", ".join(OBJECT_ROW_FIELDS)

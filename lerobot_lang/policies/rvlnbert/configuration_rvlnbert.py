@@ -15,7 +15,8 @@ from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
-from lerobot_lang.policies.common.features import ResidualActionFields, pick_camera, resolve_shared_range
+from lerobot_lang.policies.common.features import (ResidualActionFields, check_inference_memory, pick_camera,
+                                                   resolve_shared_range)
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 
@@ -36,8 +37,10 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
     the window's first frame and runs the window step by step, back-propagating through it. Frames
     before the episode start (lerobot's ``*_is_pad``) keep the state at [CLS] and carry no loss, so a
     window at an episode's start is exact; a later window starts from [CLS] instead of the true
-    carried state (the truncation). At inference the state is carried across ``select_action``
-    calls from the episode's first step; ``reset()`` forgets it.
+    carried state (the truncation). At inference (``inference_memory``) each step reruns the last
+    ``n_steps`` observations from [CLS], the windows training saw (``window``, the default), or the
+    state is carried across ``select_action`` calls from the episode's first step (``carry``, the
+    paper's); ``reset()`` forgets either.
     """
 
     n_obs_steps: int = 1
@@ -60,6 +63,12 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
 
     n_steps: int = 8
     """Training window (truncated BPTT length). VLN-BERT trains on whole episodes of <= 15 actions."""
+    inference_memory: str = "window"
+    """How the state token reaches step t at inference. ``window`` (ours): every step reruns the last
+    ``n_steps`` observations from the instruction's [CLS] state, exactly the windows truncated BPTT
+    trains on (``n_steps`` model steps per control step). ``carry`` (VLN-BERT's): s_t is carried over
+    the whole episode, which training shows only for an episode's first ``n_steps`` frames
+    (RESULTS.md, issue 15: the same checkpoints replayed both ways)."""
 
     # Widths (VLN-BERT: 768-d, 12 heads, 9 language + 4 cross-modal layers; scaled down).
     d_model: int = 64
@@ -106,6 +115,7 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
         super().__post_init__()
         if self.n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
+        check_inference_memory(self.inference_memory)
         if self.d_model % self.n_heads:
             raise ValueError(f"d_model ({self.d_model}) must be divisible by n_heads ({self.n_heads})")
 

@@ -25,7 +25,9 @@ select from; ``last_target_probs`` stays None).
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F  # noqa: N812
@@ -170,6 +172,14 @@ class PatchTokens(nn.Module):
         return self.norm(self.project(patches) + self.position)
 
 
+class Observation(NamedTuple):
+    """One step's inputs to :meth:`RVLNBertModel.step`."""
+
+    joints: Tensor  # (B, D)
+    objects: Tensor | None  # (B, N, 5)
+    image: Tensor | None  # (B, 3, H, W)
+
+
 @dataclass
 class StepOutput:
     state: Tensor  # (B, d) s_t
@@ -281,6 +291,7 @@ class RVLNBertPolicy(PreTrainedPolicy):
         """Forget the episode: call at every environment reset."""
         self._language: Language | None = None
         self._state: Tensor | None = None
+        self._window: deque[Observation] = deque(maxlen=self.config.n_steps)
         self.last_target_probs: Tensor | None = None
 
     # ------------------------------------------------------------------------------ inference
@@ -292,22 +303,41 @@ class RVLNBertPolicy(PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
         self.eval()
-        out = self.step(batch)
+        out = self.step(batch) if self.config.inference_memory == "carry" else self.window_step(batch)
         return out.action[:, None]
 
     def step(self, batch: dict[str, Tensor]) -> StepOutput:
         """Advance the carried state by one observation (with gradients unless called under no_grad)."""
-        joints = batch[OBS_STATE]
+        observation = self._observation(batch)
         if self._state is None:
-            self._language = self.model.encode(batch_tasks(batch, joints.shape[0]))
             self._state = self._language.cls
+        out = self.model.step(self._state, self._language, *observation)
+        self._state = out.state
+        return self._record_target(out)
+
+    def window_step(self, batch: dict[str, Tensor]) -> StepOutput:
+        """One observation more in the window of the last ``n_steps``, rerun from [CLS] (``inference_memory=window``)."""
+        self._window.append(self._observation(batch))
+        state = self._language.cls
+        for observation in self._window:
+            out = self.model.step(state, self._language, *observation)
+            state = out.state
+        self._state = out.state  # s_t, as carrying would have it while t < n_steps
+        return self._record_target(out)
+
+    def _observation(self, batch: dict[str, Tensor]) -> Observation:
+        """This step's (joints, objects or None, image or None); encodes the instruction at the episode's start."""
+        joints = batch[OBS_STATE]
+        if self._language is None:
+            self._language = self.model.encode(batch_tasks(batch, joints.shape[0]))
         objects = None
         if self.config.uses_detections:
             objects = batch[OBS_OBJECTS].reshape(joints.shape[0], -1, OBJECT_ROW_DIM)
         image = batch[self.config.camera_key] if self.config.camera_key else None
-        out = self.model.step(self._state, self._language, joints, objects, image)
-        self._state = out.state
-        self.last_target_probs = torch.softmax(out.target_logits, dim=-1) if objects is not None else None
+        return Observation(joints, objects, image)
+
+    def _record_target(self, out: StepOutput) -> StepOutput:
+        self.last_target_probs = torch.softmax(out.target_logits, dim=-1) if self.config.uses_detections else None
         return out
 
     # ------------------------------------------------------------------------------ training

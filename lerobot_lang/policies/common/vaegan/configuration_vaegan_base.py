@@ -16,6 +16,7 @@ from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_pr
 from lerobot_lang.policies.common.features import (
     ASOR_TARGET,
     ResidualActionFields,
+    check_inference_memory,
     missing_detections_message,
     pick_camera,
     resolve_shared_range,
@@ -99,8 +100,15 @@ class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
     None: True exactly when they do (``shared_state_action_range``), resolved when the policy is built."""
     sequence_length: int = 4
     """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
+    inference_memory: str = "window"
+    """How the LSTM's state reaches step t at inference. ``window`` (ours): every step reruns the LSTM
+    from a zero state over the last ``sequence_length`` frames' inputs (the episode's first frame
+    repeated before it, as lerobot pads a window), exactly the unrolls training shows it. ``carry``
+    (the authors'): the state is carried from step to step and reset every ``memory_reset_every``
+    steps, which training, unrolled over ``sequence_length`` frames from a zero state, never shows
+    past step ``sequence_length`` (RESULTS.md, issue 15: the same checkpoints replayed both ways)."""
     memory_reset_every: int = 60
-    """Inference: reset the LSTM state every this many steps (authors 60)."""
+    """Inference with ``inference_memory=carry``: reset the LSTM state every this many steps (authors 60)."""
     min_norm_range: float = 0.05
     """Min-max ranges narrower than this (a joint that never moves) are widened to it."""
 
@@ -135,6 +143,7 @@ class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
         super().__post_init__()
         if self.mdn_sigma not in ("isotropic", "diagonal"):
             raise ValueError(f"mdn_sigma must be 'isotropic' or 'diagonal', got {self.mdn_sigma!r}")
+        check_inference_memory(self.inference_memory)
         if self.sequence_length < 1 or self.memory_reset_every < 1:
             raise ValueError("sequence_length and memory_reset_every must be >= 1")
         if self.n_obs_steps != 1:

@@ -121,6 +121,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
 
     def reset(self):
         self._memory = None
+        self._window: tuple[torch.Tensor, torch.Tensor] | None = None  # (z, state) of the last S frames
         self._steps = 0
         self._episode_sentences: list[str | None] | None = None
         self._episode_targets: list[int] = []
@@ -129,13 +130,26 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     def predict_action_chunk(self, batch: dict, **kwargs) -> torch.Tensor:
         """(B, 1, A): one normalised next command from the current frame, state and task."""
         task = self._inference_task(batch)
-        if self._steps % self.config.memory_reset_every == 0:
-            self._memory = None
         mu, _ = self.encode(self._network_frames(batch[self.config.camera_key]), task)
-        inputs = self._motor_inputs(mu[:, None], task, batch[OBS_STATE][:, None])
-        logit_pi, means, _, self._memory = self.motor(inputs, self._memory)
+        z, state = mu[:, None], batch[OBS_STATE][:, None]
+        if self.config.inference_memory == "window":
+            z, state = self._windowed(z, state)
+            memory = None
+        else:
+            memory = None if self._steps % self.config.memory_reset_every == 0 else self._memory
+        logit_pi, means, _, self._memory = self.motor(self._motor_inputs(z, task, state), memory)
         self._steps += 1
-        return mdn_mode(logit_pi, self._command_means(means, batch[OBS_STATE][:, None]))
+        return mdn_mode(logit_pi[:, -1:], self._command_means(means[:, -1:], state[:, -1:]))
+
+    def _windowed(self, z: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The last ``sequence_length`` frames' (z, state) (B, S, .) with this step's (B, 1, .) last;
+        before the S-th step the episode's first frame fills the front, as lerobot pads a window."""
+        if self._window is None:
+            length = self.config.sequence_length
+            self._window = (z.expand(-1, length, -1), state.expand(-1, length, -1))
+        else:
+            self._window = tuple(torch.cat([held[:, 1:], new], dim=1) for held, new in zip(self._window, (z, state)))
+        return self._window
 
     def select_action(self, batch: dict, **kwargs) -> torch.Tensor:
         return self.predict_action_chunk(batch)[:, 0]
