@@ -268,3 +268,48 @@ def test_residual_action_adds_the_predicted_change_to_the_current_joints():
     torch.nn.init.zeros_(named.model.action_head[-1].bias)
     keep = torch.tensor([1.0] * 6 + [0.0])  # the gripper stays absolute (residual_exclude_joints)
     assert torch.allclose(named.select_action(observation(state=state)), (state * keep)[None])
+
+
+# ---------------------------------------------------------------------------------------- action chunks
+
+
+def test_chunk_training_reads_each_window_frames_chunk_and_leaves_out_steps_past_the_episode(monkeypatch):
+    policy = make_policy(dropout=0.0, chunk_size=3).train()
+    assert policy.config.action_delta_indices == [-3, -2, -1, 0, 1, 2]  # 4 window frames, each with 3 commands
+    monkeypatch.setattr(policy, "_target_slots", lambda batch: torch.tensor([[1.0, 0, 0, 0, 0, 0]]))
+    torch.manual_seed(5)
+    actions = torch.rand(1, 6, 7)
+    window = {OBS_STATE: torch.rand(1, 4, 7), OBS_OBJECTS: SCENE.reshape(-1).expand(1, 4, 30).clone(),
+              CAMERA: torch.rand(1, 4, 3, 32, 32), ACTION: actions, "task": ["pick the red cup"],
+              f"{ACTION}_is_pad": torch.tensor([[False] * 5 + [True]])}  # the episode ends after entry 4
+    loss, info = policy.forward(window)
+    far = {**window, ACTION: torch.cat([actions[:, :5], torch.full((1, 1, 7), 1e3)], dim=1)}
+    assert torch.allclose(loss, policy.forward(far)[0], atol=1e-6)  # a padded command is not in the loss
+    near = {**window, ACTION: actions + 0.5 * (torch.arange(6) == 4)[None, :, None]}
+    assert not torch.allclose(loss, policy.forward(near)[0])  # the last frame's second command is
+
+
+@pytest.mark.parametrize("n_action_steps", [1, 3])
+def test_select_action_runs_a_chunks_commands_in_turn_while_the_state_advances(n_action_steps):
+    policy = make_policy(chunk_size=3, n_action_steps=n_action_steps)
+    reference = make_policy(chunk_size=3)
+    observations = [observation(state=torch.full((7,), 0.1 * k), image_seed=k) for k in range(4)]
+    commands = [policy.select_action(obs) for obs in observations]
+    chunks = [reference.predict_action_chunk(obs) for obs in observations]
+    expected = [chunks[0][:, 0], chunks[0][:, 1], chunks[0][:, 2], chunks[3][:, 0]] if n_action_steps == 3 else \
+        [chunk[:, 0] for chunk in chunks]
+    for command, want in zip(commands, expected, strict=True):
+        assert torch.allclose(command, want, atol=1e-6)
+    assert torch.allclose(policy._state, reference._state)  # every observation advanced the state token
+
+
+def test_temporal_ensembling_blends_every_chunks_prediction_for_the_step():
+    policy = make_policy(chunk_size=3, temporal_ensemble_coeff=0.0)  # equal weights: the plain mean
+    reference = make_policy(chunk_size=3)
+    observations = [observation(state=torch.full((7,), 0.1 * k), image_seed=k) for k in range(3)]
+    commands = [policy.select_action(obs) for obs in observations]
+    chunks = [reference.predict_action_chunk(obs) for obs in observations]
+    assert torch.allclose(commands[0], chunks[0][:, 0], atol=1e-6)
+    assert torch.allclose(commands[2], (chunks[0][:, 2] + chunks[1][:, 1] + chunks[2][:, 0]) / 3, atol=1e-5)
+    with pytest.raises(ValueError, match="n_action_steps=1"):
+        make_policy(chunk_size=3, n_action_steps=2, temporal_ensemble_coeff=0.01)

@@ -335,7 +335,7 @@ def test_window_inference_forgets_what_came_before_the_training_window(inference
 
 
 def test_window_inference_pads_the_episode_start_with_its_first_frame_as_lerobot_does():
-    policy = make_policy("vaegan_mdn", sequence_length=3).eval()
+    policy = make_policy("vaegan_mdn", sequence_length=3, inference_memory="window").eval()
     obs = observation()
     first = policy.select_action(obs)
     with torch.no_grad():  # the unroll training makes on a window at the episode's first frame

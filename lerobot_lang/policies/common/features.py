@@ -106,6 +106,32 @@ class ResidualActionFields:
         return mask + [1.0] * (action_dim - len(mask))
 
 
+@dataclass
+class ActionChunkFields:
+    """ACT's action chunks (Zhao et al. 2023), our addition to FCVN and rvlnbert (not their papers'),
+    mixed into their configs; :class:`~lerobot_lang.policies.common.chunks.ChunkExecutor` runs them."""
+
+    chunk_size: int = 1
+    """The head predicts the next ``chunk_size`` commands from each step's input, trained on lerobot's
+    action window (``action_delta_indices``; steps past an episode's end are masked out of the loss).
+    With ``residual_action`` each is a change from the current joints q_t. 1: the paper's single next
+    command."""
+    n_action_steps: int = 1
+    """Commands of each predicted chunk executed before the next prediction (1 ≤ n ≤ ``chunk_size``);
+    the observations are still read every step (FCVN's frame features, rvlnbert's state token)."""
+    temporal_ensemble_coeff: float | None = None
+    """ACT's temporal ensembling (Algorithm 2; lerobot's ``ACTTemporalEnsembler``): a new chunk every
+    step, and each command the weighted mean of every chunk's prediction for that step, weights
+    exp(-coeff·i) with i = 0 the oldest (ACT: 0.01). Needs ``n_action_steps`` = 1. None: off."""
+
+    def check_action_chunks(self) -> None:
+        if not 1 <= self.n_action_steps <= self.chunk_size:
+            raise ValueError(f"need 1 <= n_action_steps <= chunk_size, got {self.n_action_steps} and {self.chunk_size}")
+        if self.temporal_ensemble_coeff is not None and self.n_action_steps != 1:
+            raise ValueError("temporal_ensemble_coeff predicts a chunk every step: it needs n_action_steps=1, "
+                             f"got {self.n_action_steps}")
+
+
 INFERENCE_MEMORIES = ("window", "carry")
 """How a recurrent policy's state reaches step t at inference (rvlnbert, the VAE-GAN family's LSTM):
 ``window`` reruns the recurrence over the last training-window of observations from the initial

@@ -16,6 +16,7 @@ from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
 from lerobot_lang.policies.common.features import (
+    ActionChunkFields,
     ResidualActionFields,
     missing_detections_message,
     pick_camera,
@@ -36,7 +37,7 @@ PAPER_LANGUAGE_HEAD_DIMS = (128, 64, 32)
 
 @PreTrainedConfig.register_subclass("fcvn")
 @dataclass
-class FCVNConfig(ResidualActionFields, PreTrainedConfig):
+class FCVNConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """FCVN: ResNet-18 features of frames t-1 and t, a dense stack, a sentence or attention feature, 7 joints.
 
     Inputs: one camera (``image_key``) at frames t-1 and t, the batch's ``task`` sentence and, for
@@ -74,19 +75,6 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
     """Our addition (not Deb's, whose network sees only pixels; ACT and Diffusion Policy also read the
     joints): the normalised joints q_t join the mainstream feature before the head, so where the arm is
     comes from the state rather than from a few pixels of a 64² frame."""
-    chunk_size: int = 1
-    """Our addition (not Deb's; ACT's action chunks, Zhao et al. 2023): the head predicts the next
-    ``chunk_size`` commands from frames (t-1, t), trained on lerobot's action window
-    (``action_delta_indices``, padded steps past an episode's end masked out of the loss). With
-    ``residual_action`` each is a change from q_t. 1: Deb's single next command."""
-    n_action_steps: int = 1
-    """Commands of each predicted chunk executed before the next prediction (1 ≤ n ≤ ``chunk_size``);
-    the frame features are still taken every step, so the next prediction sees frames (t-1, t)."""
-    temporal_ensemble_coeff: float | None = None
-    """ACT's temporal ensembling (Zhao et al. 2023, Algorithm 2; lerobot's ``ACTTemporalEnsembler``): a
-    new chunk every step, and each command the weighted mean of every chunk's prediction for that step,
-    weights exp(-coeff·i) with i = 0 the oldest (ACT: 0.01). Needs ``n_action_steps`` = 1. None: off."""
-
     conditioning: str = "attention"
     """"language": Baseline 1 (§3.3, Fig. 8), the averaged word embedding of the sentence through a
     dense layer to ``language_feature_dim``; it needs only a camera, the state and the task (any
@@ -156,11 +144,7 @@ class FCVNConfig(ResidualActionFields, PreTrainedConfig):
             raise ValueError(f"small_pooling must be one of {SMALL_POOLINGS}, got {self.small_pooling!r}")
         if self.backbone_weights_path and self.backbone != "resnet18":
             raise ValueError(f"backbone_weights_path is a ResNet-18 state dict; backbone is {self.backbone!r}")
-        if not 1 <= self.n_action_steps <= self.chunk_size:
-            raise ValueError(f"need 1 <= n_action_steps <= chunk_size, got {self.n_action_steps} and {self.chunk_size}")
-        if self.temporal_ensemble_coeff is not None and self.n_action_steps != 1:
-            raise ValueError("temporal_ensemble_coeff predicts a chunk every step: it needs n_action_steps=1, "
-                             f"got {self.n_action_steps}")
+        self.check_action_chunks()
         low = 32 if self.backbone == "resnet18" else 16
         if self.image_size < low:
             raise ValueError(f"image_size must be >= {low} ({self.backbone} downsamples {low}x), got {self.image_size}")

@@ -22,11 +22,11 @@ import torch.nn.functional as F  # noqa: N812
 from torch import Tensor, nn
 from torchvision.models import resnet18
 
-from lerobot.policies.act.modeling_act import ACTTemporalEnsembler
 from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_lang.policies.common.chunks import ChunkExecutor
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import EpisodeCache, first_frame_cache
 from lerobot_lang.policies.common.features import resolve_shared_range
@@ -225,10 +225,8 @@ class FCVNPolicy(PreTrainedPolicy):
         """Forget the episode: call at every environment reset."""
         self._previous: Tensor | None = None
         self._condition: Tensor | None = None
-        self._queue: list[Tensor] = []
-        self._ensembler = None
-        if self.config.temporal_ensemble_coeff is not None:
-            self._ensembler = ACTTemporalEnsembler(self.config.temporal_ensemble_coeff, self.config.chunk_size)
+        c = self.config
+        self._executor = ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
         self.last_attention: Tensor | None = None
 
     # ------------------------------------------------------------------------------ inference
@@ -238,11 +236,7 @@ class FCVNPolicy(PreTrainedPolicy):
         next command of the current chunk, a new chunk every ``n_action_steps`` steps (every step, averaged
         with the earlier chunks' predictions for it, under ``temporal_ensemble_coeff``)."""
         chunk = self.predict_action_chunk(batch)  # also keeps this frame's feature as the next t-1
-        if self._ensembler is not None:
-            return self._ensembler.update(chunk)
-        if not self._queue:
-            self._queue = list(chunk[:, : self.config.n_action_steps].unbind(1))
-        return self._queue.pop(0)
+        return self._executor.next_command(chunk)
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
@@ -255,8 +249,8 @@ class FCVNPolicy(PreTrainedPolicy):
             self.last_attention = None if logits is None else torch.softmax(logits, dim=-1)
         previous = current if self._previous is None else self._previous
         self._previous = current
-        if self._queue:  # mid-chunk: the features are kept, the head is not needed
-            return torch.stack(self._queue, dim=1)
+        if not self._executor.needs_chunk:  # mid-chunk: the features are kept, the head is not needed
+            return torch.stack(self._executor.queue, dim=1)
         state = batch.get(OBS_STATE)
         return self._command(self.model.act(previous, current, self._condition, self._state_input(state)), state)
 

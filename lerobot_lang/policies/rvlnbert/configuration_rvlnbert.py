@@ -15,14 +15,14 @@ from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
-from lerobot_lang.policies.common.features import (ResidualActionFields, check_inference_memory, pick_camera,
-                                                   resolve_shared_range)
+from lerobot_lang.policies.common.features import (ActionChunkFields, ResidualActionFields, check_inference_memory,
+                                                   pick_camera, resolve_shared_range)
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 
 @PreTrainedConfig.register_subclass("rvlnbert")
 @dataclass
-class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
+class RVLNBertConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """Recurrent state-token transformer: instruction once, then per step state + object/patch tokens.
 
     Inputs: ``observation.state`` (joints + gripper, min-max normalised), ``observation.objects``
@@ -37,10 +37,10 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
     the window's first frame and runs the window step by step, back-propagating through it. Frames
     before the episode start (lerobot's ``*_is_pad``) keep the state at [CLS] and carry no loss, so a
     window at an episode's start is exact; a later window starts from [CLS] instead of the true
-    carried state (the truncation). At inference (``inference_memory``) each step reruns the last
-    ``n_steps`` observations from [CLS], the windows training saw (``window``, the default), or the
-    state is carried across ``select_action`` calls from the episode's first step (``carry``, the
-    paper's); ``reset()`` forgets either.
+    carried state (the truncation). At inference (``inference_memory``) the state is carried across
+    ``select_action`` calls from the episode's first step (``carry``, the paper's and the default), or
+    each step reruns the last ``n_steps`` observations from [CLS], the windows training saw
+    (``window``); ``reset()`` forgets either.
     """
 
     n_obs_steps: int = 1
@@ -63,12 +63,12 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
 
     n_steps: int = 8
     """Training window (truncated BPTT length). VLN-BERT trains on whole episodes of <= 15 actions."""
-    inference_memory: str = "window"
-    """How the state token reaches step t at inference. ``window`` (ours): every step reruns the last
-    ``n_steps`` observations from the instruction's [CLS] state, exactly the windows truncated BPTT
-    trains on (``n_steps`` model steps per control step). ``carry`` (VLN-BERT's): s_t is carried over
-    the whole episode, which training shows only for an episode's first ``n_steps`` frames
-    (RESULTS.md, issue 15: the same checkpoints replayed both ways)."""
+    inference_memory: str = "carry"
+    """How the state token reaches step t at inference. ``carry`` (VLN-BERT's): s_t is carried over
+    the whole episode, which truncated-BPTT training shows only for an episode's first ``n_steps``
+    frames. ``window`` (ours): every step reruns the last ``n_steps`` observations from the
+    instruction's [CLS] state, exactly the windows training sees (``n_steps`` model steps per control
+    step). The same memorise checkpoint replayed its demos equally either way (RESULTS.md, issue 15)."""
 
     # Widths (VLN-BERT: 768-d, 12 heads, 9 language + 4 cross-modal layers; scaled down).
     d_model: int = 64
@@ -116,6 +116,7 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
         if self.n_steps < 1:
             raise ValueError(f"n_steps must be >= 1, got {self.n_steps}")
         check_inference_memory(self.inference_memory)
+        self.check_action_chunks()
         if self.d_model % self.n_heads:
             raise ValueError(f"d_model ({self.d_model}) must be divisible by n_heads ({self.n_heads})")
 
@@ -170,7 +171,9 @@ class RVLNBertConfig(ResidualActionFields, PreTrainedConfig):
 
     @property
     def action_delta_indices(self) -> list[int]:
-        return list(range(1 - self.n_steps, 1))
+        """The window's commands, and with ``chunk_size`` > 1 the last frame's chunk: frame k's chunk is
+        entries k .. k + chunk_size - 1."""
+        return list(range(1 - self.n_steps, self.chunk_size))
 
     @property
     def reward_delta_indices(self) -> None:

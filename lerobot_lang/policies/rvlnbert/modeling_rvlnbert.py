@@ -36,6 +36,7 @@ from torch import Tensor, nn
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_lang.policies.common.chunks import ChunkExecutor
 from lerobot_lang.policies.common.constants import N_CLASS_IDS, OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import first_frame_cache
 from lerobot_lang.policies.common.features import resolve_shared_range
@@ -183,7 +184,8 @@ class Observation(NamedTuple):
 @dataclass
 class StepOutput:
     state: Tensor  # (B, d) s_t
-    action: Tensor  # (B, action_dim) normalised next joints
+    action: Tensor  # (B, action_dim) normalised next joints (the chunk's first)
+    chunk: Tensor  # (B, chunk_size, action_dim) the next chunk_size commands
     target_logits: Tensor  # (B, N) state->object attention scores (MASKED for empty rows)
     object_valid: Tensor  # (B, N)
 
@@ -203,7 +205,8 @@ class RVLNBertModel(nn.Module):
         self.match_norm = nn.LayerNorm(d)
         self.state_update = nn.Linear(2 * d, d)
         self.state_norm = nn.LayerNorm(d)
-        self.action_head = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, config.action_dim))
+        self.action_head = nn.Sequential(nn.Linear(d, d), nn.GELU(), nn.Linear(d, config.action_dim * config.chunk_size))
+        self.chunk_shape = (config.chunk_size, config.action_dim)
         self.residual_action = bool(config.residual_action)
         self.register_buffer("residual_mask", torch.tensor(config.residual_mask(config.action_dim)), persistent=False)
 
@@ -235,10 +238,10 @@ class RVLNBertModel(nn.Module):
         matched = self.match_norm(att_language * att_visual)
         new_state = self.state_norm(self.state_update(torch.cat([x[:, 0], matched], dim=-1)))
         n_objects = 0 if objects is None else objects.shape[1]
-        action = self.action_head(new_state)
-        if self.residual_action:  # the change from the current joints (config.residual_action)
-            action = action + joints[:, : action.shape[-1]] * self.residual_mask  # excluded joints stay absolute
-        return StepOutput(new_state, action, visual_scores[:, :n_objects], object_valid)
+        chunk = self.action_head(new_state).view(-1, *self.chunk_shape)
+        if self.residual_action:  # changes from the current joints (config.residual_action)
+            chunk = chunk + joints[:, None, : chunk.shape[-1]] * self.residual_mask  # excluded joints stay absolute
+        return StepOutput(new_state, chunk[:, 0], chunk, visual_scores[:, :n_objects], object_valid)
 
 
 def resolve_residual_action(config: RVLNBertConfig) -> None:
@@ -252,6 +255,12 @@ def resolve_residual_action(config: RVLNBertConfig) -> None:
         raise ValueError("residual_action=true adds the predicted change to the normalised joints: it needs "
                          "observation.state to hold the action's joints with one shared min-max range; set "
                          "--policy.residual_action=false")
+
+
+def chunk_mse(prediction: Tensor, target: Tensor, pad: Tensor) -> Tensor:
+    """(B,) squared error per joint of a (B, chunk, A) prediction, averaged over its steps inside the episode."""
+    valid = (~pad).float()
+    return (((prediction - target) ** 2).mean(-1) * valid).sum(-1) / valid.sum(-1).clamp(min=1.0)
 
 
 def target_loss(logits: Tensor, valid: Tensor, slots: Tensor) -> Tensor:
@@ -292,19 +301,24 @@ class RVLNBertPolicy(PreTrainedPolicy):
         self._language: Language | None = None
         self._state: Tensor | None = None
         self._window: deque[Observation] = deque(maxlen=self.config.n_steps)
+        c = self.config
+        self._executor = ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
         self.last_target_probs: Tensor | None = None
 
     # ------------------------------------------------------------------------------ inference
     @torch.no_grad()
     def select_action(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
-        """One control step: (B, 7) normalised next joints; carries the state token to the next call."""
-        return self.predict_action_chunk(batch)[:, 0]
+        """One control step: (B, 7) normalised next joints; carries the state token to the next call. The
+        recurrence reads every observation; with ``chunk_size`` > 1 the command is the current chunk's
+        next one, a new chunk every ``n_action_steps`` steps (or ACT's temporal ensemble of them)."""
+        return self._executor.next_command(self.predict_action_chunk(batch))
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs) -> Tensor:
+        """(B, chunk_size, 7): the next commands after this observation (which advances the state)."""
         self.eval()
         out = self.step(batch) if self.config.inference_memory == "carry" else self.window_step(batch)
-        return out.action[:, None]
+        return out.chunk
 
     def step(self, batch: dict[str, Tensor]) -> StepOutput:
         """Advance the carried state by one observation (with gradients unless called under no_grad)."""
@@ -346,6 +360,8 @@ class RVLNBertPolicy(PreTrainedPolicy):
         joints, actions = batch[OBS_STATE], batch[ACTION]
         b, n = joints.shape[:2]
         pad = batch.get(f"{OBS_STATE}_is_pad", torch.zeros(b, n, dtype=torch.bool, device=joints.device))
+        chunk = self.config.chunk_size
+        action_pad = batch.get(f"{ACTION}_is_pad", torch.zeros(actions.shape[:2], dtype=torch.bool, device=joints.device))
         language = self.model.encode(batch_tasks(batch, b))
         detections = self.config.uses_detections
         slots = self._target_slots(batch) if detections else None
@@ -358,7 +374,7 @@ class RVLNBertPolicy(PreTrainedPolicy):
             out = self.model.step(state, language, joints[:, k], objects, image)
             real = (~pad[:, k]).float()
             state = torch.where(pad[:, k, None], language.cls, out.state)  # the episode starts after the padding
-            mse = mse + real * ((out.action - actions[:, k]) ** 2).mean(-1)
+            mse = mse + real * chunk_mse(out.chunk, actions[:, k : k + chunk], action_pad[:, k : k + chunk])
             if detections:
                 ce = ce + real * target_loss(out.target_logits, out.object_valid, slots)
         steps = (~pad).sum(1).clamp(min=1)

@@ -100,13 +100,14 @@ class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
     None: True exactly when they do (``shared_state_action_range``), resolved when the policy is built."""
     sequence_length: int = 4
     """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
-    inference_memory: str = "window"
-    """How the LSTM's state reaches step t at inference. ``window`` (ours): every step reruns the LSTM
-    from a zero state over the last ``sequence_length`` frames' inputs (the episode's first frame
-    repeated before it, as lerobot pads a window), exactly the unrolls training shows it. ``carry``
-    (the authors'): the state is carried from step to step and reset every ``memory_reset_every``
-    steps, which training, unrolled over ``sequence_length`` frames from a zero state, never shows
-    past step ``sequence_length`` (RESULTS.md, issue 15: the same checkpoints replayed both ways)."""
+    inference_memory: str = "carry"
+    """How the LSTM's state reaches step t at inference. ``carry`` (the authors'): the state is carried
+    from step to step and reset every ``memory_reset_every`` steps, which training, unrolled over
+    ``sequence_length`` frames from a zero state, never shows past step ``sequence_length``.
+    ``window`` (ours): every step reruns the LSTM from a zero state over the last ``sequence_length``
+    frames' inputs (the episode's first frame repeated before it, as lerobot pads a window), exactly
+    the unrolls training shows. The same memorise checkpoints replayed their demos about equally
+    either way (RESULTS.md, issue 15)."""
     memory_reset_every: int = 60
     """Inference with ``inference_memory=carry``: reset the LSTM state every this many steps (authors 60)."""
     min_norm_range: float = 0.05
