@@ -481,3 +481,59 @@ def test_residual_means_keep_an_excluded_gripper_absolute():
     named = make_policy("vaegan_mdn", action_feature_names=names, residual_exclude_joints=["gripper"])
     out = named._command_means(means, state)
     assert torch.equal(out[..., :6], state[..., None, :6].expand(1, 1, 3, 6)) and torch.equal(out[..., 6], torch.zeros(1, 1, 3))
+
+
+# ---------------------------------------------------------------------------------------- action chunks
+
+
+@pytest.mark.parametrize("diagonal", [False, True])
+def test_mdn_nll_of_the_valid_dims_is_the_density_of_those_dims_alone(diagonal):
+    torch.manual_seed(0)
+    logit_pi, mu, y = torch.randn(4, 3), torch.randn(4, 3, 6), torch.randn(4, 6)
+    sigma = torch.rand(4, 3, 6) + 0.2 if diagonal else torch.rand(4, 3) + 0.2
+    keep = torch.tensor([True, False, True, True, False, True])
+    kept_sigma = sigma[..., keep] if diagonal else sigma
+    expected = mdn_nll(logit_pi, mu[..., keep], kept_sigma, y[..., keep])
+    assert torch.allclose(mdn_nll(logit_pi, mu, sigma, y, keep.expand(4, 6)), expected, atol=1e-5)
+    assert torch.allclose(mdn_nll(logit_pi, mu, sigma, y, torch.ones(4, 6)), mdn_nll(logit_pi, mu, sigma, y), atol=1e-6)
+
+
+def chunk_batch(chunk: int, steps: int = 2, seed: int = 0) -> dict:
+    batch = training_batch(batch=2, steps=steps, seed=seed)
+    g = torch.Generator().manual_seed(seed + 1)
+    batch[ACTION] = torch.rand(2, steps + chunk - 1, 7, generator=g)
+    batch[f"{ACTION}_is_pad"] = torch.zeros(2, steps + chunk - 1, dtype=torch.bool)
+    batch[f"{ACTION}_is_pad"][0, -1] = True  # sample 0's episode ends before its last chunk's last command
+    return batch
+
+
+def test_chunk_training_leaves_out_commands_past_the_episode_end():
+    policy = make_policy("vaegan_mdn", sequence_length=2, chunk_size=3).eval()  # eval: no D step inside forward
+    assert policy.config.action_delta_indices == [-1, 0, 1, 2]
+    batch = chunk_batch(3)
+
+    def motor_nll(b):
+        torch.manual_seed(7)
+        with torch.no_grad():
+            return policy.forward(b)[1]["motor_nll"]
+
+    far = {**batch, ACTION: batch[ACTION].clone()}
+    far[ACTION][0, -1] = 1e3
+    assert motor_nll(far) == pytest.approx(motor_nll(batch), rel=1e-6)  # the padded command is not in the loss
+    near = {**batch, ACTION: batch[ACTION].clone()}
+    near[ACTION][1, -1] += 0.5
+    assert motor_nll(near) != pytest.approx(motor_nll(batch), rel=1e-6)  # sample 1's last command is
+
+
+@pytest.mark.parametrize("n_action_steps", [1, 3])
+def test_chunked_inference_runs_a_chunks_commands_in_turn_while_the_lstm_reads_every_frame(n_action_steps):
+    policy = make_policy("vaegan_mdn", chunk_size=3, n_action_steps=n_action_steps).eval()
+    reference = make_policy("vaegan_mdn", chunk_size=3).eval()
+    frames = [observation(seed=seed) for seed in range(4)]
+    commands = [policy.select_action(obs) for obs in frames]
+    chunks = [reference.predict_action_chunk(obs) for obs in frames]
+    assert chunks[0].shape == (1, 3, 7)
+    expected = [chunks[0][:, 0], chunks[0][:, 1], chunks[0][:, 2], chunks[3][:, 0]] if n_action_steps == 3 else \
+        [chunk[:, 0] for chunk in chunks]
+    for command, want in zip(commands, expected, strict=True):
+        assert torch.allclose(command, want, atol=1e-6)

@@ -108,8 +108,9 @@ class ResidualActionFields:
 
 @dataclass
 class ActionChunkFields:
-    """ACT's action chunks (Zhao et al. 2023), our addition to FCVN and rvlnbert (not their papers'),
-    mixed into their configs; :class:`~lerobot_lang.policies.common.chunks.ChunkExecutor` runs them."""
+    """ACT's action chunks (Zhao et al. 2023), our addition to FCVN, rvlnbert and the VAE-GAN family
+    (not their papers'), mixed into their configs; :class:`~lerobot_lang.policies.common.chunks.ChunkExecutor`
+    runs them."""
 
     chunk_size: int = 1
     """The head predicts the next ``chunk_size`` commands from each step's input, trained on lerobot's

@@ -15,6 +15,7 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
 from lerobot_lang.policies.common.features import (
     ASOR_TARGET,
+    ActionChunkFields,
     ResidualActionFields,
     check_inference_memory,
     missing_detections_message,
@@ -29,7 +30,7 @@ TASK_CODES = ("parse", "task_index")
 
 
 @dataclass
-class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
+class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """Fields shared by the four VAE-GAN + LSTM-MDN policies (not a policy type itself).
 
     Sizes: the authors use 128x128 frames, d_z = 64 and a density-8 conv tower (widths
@@ -145,6 +146,7 @@ class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
         if self.mdn_sigma not in ("isotropic", "diagonal"):
             raise ValueError(f"mdn_sigma must be 'isotropic' or 'diagonal', got {self.mdn_sigma!r}")
         check_inference_memory(self.inference_memory)
+        self.check_action_chunks()
         if self.sequence_length < 1 or self.memory_reset_every < 1:
             raise ValueError("sequence_length and memory_reset_every must be >= 1")
         if self.n_obs_steps != 1:
@@ -265,7 +267,11 @@ class VaeGanMdnBaseConfig(ResidualActionFields, PreTrainedConfig):
 
     @property
     def action_delta_indices(self) -> list[int] | None:
-        return self.observation_delta_indices
+        """The window's commands, and with ``chunk_size`` > 1 the last frame's chunk (frame k's chunk is
+        entries k .. k + chunk_size - 1; each MDN component is then a Gaussian over a whole chunk)."""
+        if self.sequence_length == 1 and self.chunk_size == 1:
+            return None
+        return list(range(1 - self.sequence_length, self.chunk_size))
 
     @property
     def reward_delta_indices(self) -> None:

@@ -10,21 +10,25 @@ import torch.nn.functional as F
 from torch import nn
 
 
-def mdn_nll(logit_pi: torch.Tensor, mu: torch.Tensor, sigma: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+def mdn_nll(logit_pi: torch.Tensor, mu: torch.Tensor, sigma: torch.Tensor, target: torch.Tensor,
+            valid: torch.Tensor | None = None) -> torch.Tensor:
     """-log sum_i alpha_i N(J; mu_i, Sigma_i) (eq 4.9), per leading index.
 
     Shapes: logit_pi (..., K), mu (..., K, D), target (..., D), sigma (..., K) for the authors'
-    isotropic Sigma_i = sigma_i^2 I, or (..., K, D) for a diagonal one. The authors' code normalises
-    with (D/2) log(2 pi sigma) instead of log(2 pi sigma^2) (§3.3, a quirk); this is the true mixture
-    density of eq 4.9.
+    isotropic Sigma_i = sigma_i^2 I, or (..., K, D) for a diagonal one. ``valid`` (..., D), optional:
+    the density of the valid dims only (a chunk's commands past an episode's end are left out). The
+    authors' code normalises with (D/2) log(2 pi sigma) instead of log(2 pi sigma^2) (§3.3, a quirk);
+    this is the true mixture density of eq 4.9.
     """
-    dim = target.shape[-1]
+    valid = torch.ones_like(target) if valid is None else valid.to(target.dtype)
+    dims = valid.sum(-1, keepdim=True)  # (..., 1): broadcasts over the K components
     if sigma.ndim == mu.ndim:  # diagonal
         scaled = ((target.unsqueeze(-2) - mu) / sigma) ** 2
-        log_gauss = -0.5 * scaled.sum(-1) - torch.log(sigma).sum(-1) - 0.5 * dim * math.log(2 * math.pi)
+        log_gauss = (-0.5 * scaled - torch.log(sigma)) @ valid.unsqueeze(-1)
+        log_gauss = log_gauss.squeeze(-1) - 0.5 * dims * math.log(2 * math.pi)
     else:
-        squared = ((target.unsqueeze(-2) - mu) ** 2).sum(-1)
-        log_gauss = -0.5 * squared / sigma**2 - dim * torch.log(sigma) - 0.5 * dim * math.log(2 * math.pi)
+        squared = ((target.unsqueeze(-2) - mu) ** 2) @ valid.unsqueeze(-1)
+        log_gauss = -0.5 * squared.squeeze(-1) / sigma**2 - dims * torch.log(sigma) - 0.5 * dims * math.log(2 * math.pi)
     return -torch.logsumexp(F.log_softmax(logit_pi, dim=-1) + log_gauss, dim=-1)
 
 

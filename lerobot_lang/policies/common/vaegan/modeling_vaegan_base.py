@@ -47,6 +47,7 @@ import torch.nn.functional as F
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
 
+from lerobot_lang.policies.common.chunks import ChunkExecutor
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.features import ASOR_TARGET
 from lerobot_lang.sidecar import asor_path, read_asor
@@ -97,8 +98,9 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         self.generator = Generator(shape, widths, dz, self.n_generated_images)
         self.discriminator = Discriminator(shape, widths, *config.label_sizes)
         motor_inputs = dz + task_dim + (config.state_dim if config.motor_uses_state else 0)
-        self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components, config.action_dim,
-                              diagonal=config.mdn_sigma == "diagonal")
+        # with action chunks each MDN component is a Gaussian over the whole chunk (chunk_size x action_dim)
+        self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components,
+                              config.action_dim * config.chunk_size, diagonal=config.mdn_sigma == "diagonal")
         self.register_buffer("residual_mask", torch.tensor(config.residual_mask(config.action_dim)), persistent=False)
         self._discriminator_optimizer: torch.optim.Optimizer | None = None
         self.reset()
@@ -123,12 +125,14 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         self._memory = None
         self._window: tuple[torch.Tensor, torch.Tensor] | None = None  # (z, state) of the last S frames
         self._steps = 0
+        c = self.config
+        self._executor = ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
         self._episode_sentences: list[str | None] | None = None
         self._episode_targets: list[int] = []
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict, **kwargs) -> torch.Tensor:
-        """(B, 1, A): one normalised next command from the current frame, state and task."""
+        """(B, chunk_size, A): the next normalised commands from the current frame, state and task."""
         task = self._inference_task(batch)
         mu, _ = self.encode(self._network_frames(batch[self.config.camera_key]), task)
         z, state = mu[:, None], batch[OBS_STATE][:, None]
@@ -139,7 +143,8 @@ class VaeGanMdnFramework(PreTrainedPolicy):
             memory = None if self._steps % self.config.memory_reset_every == 0 else self._memory
         logit_pi, means, _, self._memory = self.motor(self._motor_inputs(z, task, state), memory)
         self._steps += 1
-        return mdn_mode(logit_pi[:, -1:], self._command_means(means[:, -1:], state[:, -1:]))
+        commands = mdn_mode(logit_pi[:, -1], self._command_means(means[:, -1:], state[:, -1:])[:, 0])
+        return commands.unflatten(-1, (self.config.chunk_size, self.config.action_dim))
 
     def _windowed(self, z: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         """The last ``sequence_length`` frames' (z, state) (B, S, .) with this step's (B, 1, .) last;
@@ -152,7 +157,9 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         return self._window
 
     def select_action(self, batch: dict, **kwargs) -> torch.Tensor:
-        return self.predict_action_chunk(batch)[:, 0]
+        """(B, A): this step's command; the LSTM reads every frame, and with ``chunk_size`` > 1 the command
+        is the current chunk's next one (a new chunk every ``n_action_steps``, or ACT's ensemble of them)."""
+        return self._executor.next_command(self.predict_action_chunk(batch))
 
     def forward(self, batch: dict, reduction: str = "mean") -> tuple[torch.Tensor, dict]:
         if reduction != "mean":
@@ -253,22 +260,29 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         return torch.cat(parts, dim=-1)
 
     def _command_means(self, means: torch.Tensor, state: torch.Tensor) -> torch.Tensor:
-        """(B, T, K, A) MDN means of the next command: offsets + state when ``residual_action``."""
+        """(B, T, K, chunk_size * A) MDN means of the next commands: offsets + state when ``residual_action``."""
         if not self.config.residual_action:
             return means
-        return means + state[..., None, : means.shape[-1]] * self.residual_mask  # excluded joints stay absolute
+        chunked = means.unflatten(-1, (self.config.chunk_size, self.config.action_dim))
+        joints = state[..., None, None, : self.config.action_dim] * self.residual_mask  # excluded joints stay absolute
+        return (chunked + joints).flatten(-2)
 
     def _motor_loss(self, latents: list[torch.Tensor], task: torch.Tensor, batch: dict, steps: int) -> torch.Tensor:
         """Mean MDN NLL (eq 4.9) of the next commands over the unpadded frames of each motor stream."""
-        batch_size = task.shape[0]
+        batch_size, chunk = task.shape[0], self.config.chunk_size
         state = batch[OBS_STATE].reshape(batch_size, steps, -1)
-        action = batch[ACTION].reshape(batch_size, steps, -1)
+        action = batch[ACTION].reshape(batch_size, steps + chunk - 1, -1)
         pad = batch.get(f"{ACTION}_is_pad")
-        valid = torch.ones(batch_size, steps, device=action.device) if pad is None else (~pad).float().reshape(batch_size, steps)
+        pad = torch.zeros(action.shape[:2], dtype=torch.bool, device=action.device) if pad is None else \
+            pad.reshape(batch_size, steps + chunk - 1)
+        # frame k's target is its chunk, commands k .. k + chunk - 1 of lerobot's action window
+        targets = torch.stack([action[:, k : k + chunk].flatten(1) for k in range(steps)], dim=1)
+        dims_valid = torch.stack([(~pad[:, k : k + chunk]).repeat_interleave(action.shape[-1], 1) for k in range(steps)], 1)
+        valid = (~pad[:, :steps]).float()  # frames inside the episode carry the loss
         losses = []
         for z in latents:
             logit_pi, means, sigma, _ = self.motor(self._motor_inputs(z.reshape(batch_size, steps, -1), task, state))
-            nll = mdn_nll(logit_pi, self._command_means(means, state), sigma, action)
+            nll = mdn_nll(logit_pi, self._command_means(means, state), sigma, targets, dims_valid)
             losses.append((nll * valid).sum() / valid.sum().clamp(min=1))
         return torch.stack(losses).mean()
 
