@@ -1,6 +1,7 @@
 # CPU preset of the recurrent VLN-BERT-style policy (issue 15, item 3): windows of 4 frames instead
-# of 8, 32 windows a step, Adam 1e-3, the action as the change from the joints (residual_action).
-# Frames through the decoded-frame cache.
+# of 8, 32 windows a step, Adam 1e-3, the action as the change from the joints (residual_action),
+# chunks of 10 commands blended by ACT's temporal ensembling (the memorise proof: 7 / 10 demos replayed
+# against 2 / 10 without, RESULTS.md issue 15). Frames through the decoded-frame cache.
 #   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
 #   lerobot-train --config_path configs/train/rvlnbert_tabletop_pick_cpu.yaml
 dataset:
@@ -14,6 +15,9 @@ policy:
   n_steps: 4
   residual_action: true    # action = joints + predicted change (RESULTS.md, issue 15 memorise)
   optimizer_lr: 0.001
+  chunk_size: 10           # the next 10 commands from each step's state token (ACT's chunks)
+  n_action_steps: 1
+  temporal_ensemble_coeff: 0.01
 env:
   type: lang_tabletop
   task: pick
