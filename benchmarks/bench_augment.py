@@ -28,7 +28,11 @@ import torch
 from PIL import Image
 
 from lerobot_lang.augment.asor import draw_episode
-from lerobot_lang.augment.compositing import composite, prepare_pastes, transformed_sprite
+from lerobot_lang.augment.compositing import (
+    composite,
+    prepare_pastes,
+    transformed_sprite,
+)
 from lerobot_lang.augment.sprites import load_sprite_folder
 
 ASOR_GRID = Path(__file__).resolve().parents[2] / "shared" / "fixtures" / "asor_objects_grid"  # ../shared of the repo

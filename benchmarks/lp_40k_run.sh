@@ -15,21 +15,15 @@ EPISODES=${EPISODES:-5000}; MINUTES=${MINUTES:-50}; SCENES=${SCENES:-100}; SAVE=
 BIN=.venv/bin
 A=pp$EPISODES; B=pp${EPISODES}s1; C=pp${EPISODES}s2; D=pp${EPISODES}s3; ALL=pp${EPISODES}x4
 mkdir -p logs
-build() {  # name seed
-  [ -d data/$1 ] && return
-  local start; start=$(date +%s)
-  $BIN/lerobot-lang build sim --task pick_pour --episodes "$EPISODES" --seed "$2" --out data/$1 --repo-id local/$1 \
-    --workers 2 --cameras none > logs/build_$1.log 2>&1
-  echo "build $1: $EPISODES scenes (seed $2) in $(( $(date +%s) - start )) s (--cameras none, 2 workers, beside the other build)" | tee -a logs/build_datasize.log
-}
+source benchmarks/lp_build_lib.sh
 without_actor() {  # name -> data/${name}n, the same episodes without the actor column, sidecar repaired
   [ -d data/${1}n ] && return
   $BIN/lerobot-edit-dataset --repo_id local/$1 --root data/$1 --new_repo_id local/${1}n --new_root data/${1}n \
     --operation.type remove_feature --operation.feature_names "['actor']" > logs/strip_$1.log 2>&1
   $BIN/lerobot-lang repair --root data/${1}n --from data/$1 >> logs/strip_$1.log 2>&1
 }
-build $C 2 &
-build $D 3 &
+build_pick_pour $C 2 "beside the other build" &
+build_pick_pour $D 3 "beside the other build" &
 wait
 without_actor $C
 without_actor $D

@@ -14,15 +14,9 @@ EPISODES=${EPISODES:-5000}; MINUTES=${MINUTES:-60}; SCENES=${SCENES:-100}; SAVE=
 BIN=.venv/bin
 A=pp$EPISODES; B=pp${EPISODES}s1; AB=pp${EPISODES}x2
 mkdir -p logs
-build() {  # name seed
-  [ -d data/$1 ] && return
-  local start; start=$(date +%s)
-  $BIN/lerobot-lang build sim --task pick_pour --episodes "$EPISODES" --seed "$2" --out data/$1 --repo-id local/$1 \
-    --workers 2 --cameras none > logs/build_$1.log 2>&1
-  echo "build $1: $EPISODES scenes (seed $2) in $(( $(date +%s) - start )) s (--cameras none, 2 workers)" | tee -a logs/build_datasize.log
-}
-build $A 0
-build $B 1
+source benchmarks/lp_build_lib.sh
+build_pick_pour $A 0
+build_pick_pour $B 1
 if [ ! -d data/$AB ]; then
   $BIN/lerobot-edit-dataset --new_repo_id local/$AB --new_root data/$AB --operation.type merge \
     --operation.repo_ids "['local/$A', 'local/$B']" --operation.roots "['data/$A', 'data/$B']" > logs/merge_$AB.log 2>&1
