@@ -9,7 +9,7 @@ lerobot-train's loader in the way, and every ``--report-every`` seconds prints t
 command's error in radians over *all* frames (teacher-forced, eval mode): the number a policy must
 bring far below one step of the demo (≈ 0.023 rad) to replay it closed loop. Variants of one policy are
 compared by running this with different ``--set`` overrides on the same dataset and budget. The
-first-command error is FCVN's ``training_chunk`` (``--config configs/train/fcvn_*.yaml``).
+first-command error is FCVN's ``training_chunk`` or the VAE-GAN family's last-frame mode command.
 """
 
 from __future__ import annotations
@@ -36,6 +36,27 @@ def load_config(path: str, overrides: list[str]):
         raw[key.removeprefix("policy.")] = yaml.safe_load(value)
     kind = raw.pop("type")
     return PreTrainedConfig.get_choice_class(kind)(**raw)
+
+
+def first_commands(policy, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """(predicted, demo) first command (B, A) of each sample, teacher-forced in eval mode: FCVN's
+    ``training_chunk``; the VAE-GAN family's LSTM-MDN on the window's mean latents (the last frame's
+    mode command, as ``select_action`` takes it), rvlnbert's action head on the window's last state token."""
+    from lerobot.utils.constants import ACTION, OBS_STATE
+
+    if hasattr(policy, "training_chunk"):
+        target = batch[ACTION][:, 0] if batch[ACTION].ndim == 3 else batch[ACTION]
+        return policy.training_chunk(batch)[0][:, 0], target
+    from lerobot_lang.policies.common.vaegan.losses import mdn_mode
+
+    c = policy.config
+    size, steps = batch[OBS_STATE].shape[0], policy._sequence_length(batch)
+    _, task = policy._task(batch)
+    mu, _ = policy.encode(policy._network_frames(batch[c.camera_key]), task.repeat_interleave(steps, 0))
+    state = batch[OBS_STATE].reshape(size, steps, -1)
+    logit_pi, means, _, _ = policy.motor(policy._motor_inputs(mu.reshape(size, steps, -1), task, state))
+    command = mdn_mode(logit_pi[:, -1], policy._command_means(means[:, -1:], state[:, -1:])[:, 0])
+    return command[:, : c.action_dim], batch[ACTION].reshape(size, -1, c.action_dim)[:, steps - 1]
 
 
 def main() -> None:
@@ -77,8 +98,7 @@ def main() -> None:
         with torch.no_grad():
             for start in range(0, len(samples), 64):
                 batch = pre(lerobot_collate_fn(samples[start:start + 64]))
-                prediction = policy.training_chunk(batch)[0][:, 0]
-                target = batch[ACTION][:, 0] if batch[ACTION].ndim == 3 else batch[ACTION]
+                prediction, target = first_commands(policy, batch)
                 errors.append(((prediction - target).abs() * half_span)[:, :6])
         policy.train()
         return torch.cat(errors).mean().item()

@@ -8,7 +8,9 @@
 #       ROLLOUTS rollouts each (beta 0.5, halved per round), the round's training steps sized so the whole
 #       arm (training, rollouts, labelling, fine-tuning) fits the remaining third; its wall time is printed.
 #   OUT=outputs/three_arms TYPE=fcvn_language MINUTES=15 bash benchmarks/three_arms.sh
-# Knobs: TYPE (fcvn_language | fcvn_attention | vaegan_mdn | tfa | rvlnbert), DEMOS (350), MINUTES (15),
+# The ASOR types train on each dataset's `augment asor-clutter --sprites sim` copy, and their DAgger
+# rounds on the aggregate's copy (`dagger --augment asor`).
+# Knobs: TYPE (fcvn_language | fcvn_attention | vaegan_mdn | tfa | rvlnbert | asor_ia | asor_ea | act), DEMOS (350), MINUTES (15),
 # EVAL (100), NOISE (0.02), ROUNDS (2), ROLLOUTS (20), SIDE (64). Arms (a) and (b) train side by side
 # (one core each, OMP_NUM_THREADS=1). Writes $OUT/results.{md,json} and $OUT/curves.png (training loss).
 set -euo pipefail
@@ -24,17 +26,25 @@ mkdir -p "$OUT/logs"
 case $TYPE in
   fcvn_language) FLAGS=(--config_path configs/train/fcvn_tabletop_pick_cpu.yaml --policy.conditioning=language) ;;
   fcvn_attention) FLAGS=(--config_path configs/train/fcvn_tabletop_pick_cpu.yaml --policy.conditioning=attention) ;;
-  vaegan_mdn|tfa|rvlnbert) FLAGS=(--config_path "configs/train/${TYPE}_tabletop_pick_cpu.yaml") ;;
-  *) echo "TYPE $TYPE: one of fcvn_language fcvn_attention vaegan_mdn tfa rvlnbert" >&2; exit 2 ;;
+  vaegan_mdn|tfa|rvlnbert|asor_ia|asor_ea) FLAGS=(--config_path "configs/train/${TYPE}_tabletop_pick_cpu.yaml") ;;
+  # LeRobot's ACT, the reference: ResNet-18 from scratch (no hub weights), as in memorise_replay.sh
+  act) FLAGS=(--policy.type=act --policy.pretrained_backbone_weights=null --policy.device=cpu --policy.push_to_hub=false
+              --batch_size=8 --num_workers=0) ;;
+  *) echo "TYPE $TYPE: one of fcvn_language fcvn_attention vaegan_mdn tfa rvlnbert asor_ia asor_ea act" >&2; exit 2 ;;
 esac
+AUGMENT=none; [[ $TYPE == asor_* ]] && AUGMENT=asor
 
-CONFIG=$(printf '%s\n' "${FLAGS[@]}" | grep -m1 '\.yaml$')
-BATCH=$(grep -oP '^batch_size:\s*\K\d+' "$CONFIG")  # DAgger's fine-tuning keeps the preset's batch
+CONFIG=$(printf '%s\n' "${FLAGS[@]}" | grep -m1 '\.yaml$' || true)
+# DAgger's fine-tuning keeps the preset's batch
+if [[ -n $CONFIG ]]; then BATCH=$(grep -oP '^batch_size:\s*\K\d+' "$CONFIG"); else BATCH=8; fi
 
-build() {  # out, noise
+build() {  # out, noise; then its ASOR copy out_asor for the ASOR types
   [[ -f $1/meta/info.json ]] || $BIN/lerobot-lang build sim --task pick --episodes "$DEMOS" --seed 0 --out "$1" \
     --camera-size "${SIDE}x$SIDE" --image-storage png --expert-noise "$2" > "$OUT/logs/build_$(basename "$1").log" 2>&1
+  [[ $AUGMENT == none || -f ${1}_asor/meta/info.json ]] || $BIN/lerobot-lang augment asor-clutter --root "$1" \
+    --out "${1}_asor" --sprites sim --seed 0 > "$OUT/logs/augment_$(basename "$1").log" 2>&1
 }
+trained_on() { if [[ $AUGMENT == asor ]]; then echo "${1}_asor"; else echo "$1"; fi; }  # plain build -> training data
 train() {  # arm, dataset, minutes
   local arm=$1 data=$2 minutes=$3
   [[ -f $OUT/train/$arm/checkpoints/last/pretrained_model/config.json ]] && return 0
@@ -52,17 +62,17 @@ last_step() { $BIN/python -c "import json,sys; print(json.load(open(sys.argv[1])
   "$OUT/train/$1/checkpoints/last/training_state/training_step.json"; }
 
 build "$CLEAN" 0 & build "$DART" "$NOISE"; wait
-train a_bc "$CLEAN" "$MINUTES" & train b_dart "$DART" "$MINUTES"; wait
+train a_bc "$(trained_on "$CLEAN")" "$MINUTES" & train b_dart "$(trained_on "$DART")" "$MINUTES"; wait
 (score a_bc "$OUT/train/a_bc/checkpoints/last/pretrained_model"
  score b_dart "$OUT/train/b_dart/checkpoints/last/pretrained_model") &  # on the other core, one after the other
 BASE=$((MINUTES * 2 / 3)); START=$(date +%s)
-train c_base "$DART" "$BASE"
+train c_base "$(trained_on "$DART")" "$BASE"
 # the rest of the budget, less ~1 min of rollouts per round, goes to the rounds' fine-tuning
 PER_MIN=$(( $(last_step c_base) / BASE )); LEFT=$(( (MINUTES - BASE) * 60 - ROUNDS * 60 ))
 STEPS=$(( PER_MIN * LEFT / 60 / ROUNDS )); (( STEPS >= 100 )) || STEPS=100
 echo "c: base $(last_step c_base) steps in $BASE min; DAgger $ROUNDS x $ROLLOUTS rollouts, $STEPS steps a round"
 $BIN/lerobot-lang dagger --policy "$OUT/train/c_base/checkpoints/last/pretrained_model" --root "$DART" \
-  --out "$OUT/data/pick_dagger" --rounds "$ROUNDS" --episodes "$ROLLOUTS" --steps "$STEPS" --eval-episodes 0 \
+  --out "$OUT/data/pick_dagger" --rounds "$ROUNDS" --episodes "$ROLLOUTS" --steps "$STEPS" --eval-episodes 0 --augment "$AUGMENT" \
   --train-arg=--dataset.video_backend=frame_cache --train-arg=--batch_size="$BATCH" --train-arg=--save_freq=1000000 > "$OUT/logs/dagger.log" 2>&1
 echo "c: whole arm $(( ($(date +%s) - START) / 60 )) min of one core (budget $MINUTES)" | tee "$OUT/logs/c_budget.txt"
 wait

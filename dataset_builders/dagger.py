@@ -10,7 +10,9 @@ Each round ``r`` (1, 2, ...) of a run:
 2. **Write** the rollouts as a dataset with the source's features (``WORK/round_r/rollouts``), then
    **aggregate** it with the previous round's data by lerobot's ``aggregate_datasets``, sidecar
    rebuilt by uid (:func:`lerobot_lang.repair.repair_sidecar`): ``WORK/round_r/dataset``, checked.
-3. **Train** from the current checkpoint on the aggregate: an unmodified ``lerobot-train
+3. **Train** from the current checkpoint on the aggregate (with ``augment="asor"``, on its ASOR
+   synthetic-clutter copy ``WORK/round_r/dataset_asor``, made by ``augment asor-clutter --sprites sim``
+   as the ASOR types' training data is): an unmodified ``lerobot-train
    --policy.path=<checkpoint>`` for ``steps`` steps (the weights carry over; the optimizer starts
    afresh, and the normalisation stats become the aggregate's, as lerobot's fine-tuning does).
 4. **Evaluate** the new checkpoint alone (``lerobot-lang bench``'s benign protocol, its unseen
@@ -39,7 +41,9 @@ from lerobot_lang.errors import Failure, InputError
 from lerobot_lang.publish import prepare_output, publish, workspace_for
 
 PROGRESS_FILE = "progress.json"
-RUN_KEYS = ("policy", "root", "episodes", "beta", "beta_decay", "steps", "eval_episodes", "seed", "train_args")
+RUN_KEYS = ("policy", "root", "episodes", "beta", "beta_decay", "steps", "eval_episodes", "seed", "train_args",
+            "augment")
+AUGMENTS = ("none", "asor")
 
 
 class DaggerInputError(InputError):
@@ -74,6 +78,10 @@ class DaggerConfig:
     """Rounds, checkpoints and progress (default: ``OUT`` with ``.dagger`` appended)."""
     train_args: list[str] = field(default_factory=list)
     """Extra ``lerobot-train`` flags for every round (for example ``--batch_size=16``)."""
+    augment: str = "none"
+    """"asor": train each round on the aggregate's ASOR synthetic-clutter copy (``augment asor-clutter
+    --sprites sim``, seed ``seed + round``), for ``asor_ia`` / ``asor_ea``, whose training reads its
+    streams; ``root`` stays the plain build the streams were made from. "none": the aggregate itself."""
     overwrite: bool = False
     """Start afresh, replacing ``OUT`` and ``work``, rather than resume."""
 
@@ -97,6 +105,8 @@ def check_inputs(cfg: DaggerConfig) -> dict:
                              ("eval_episodes", cfg.eval_episodes, 0), ("seed", cfg.seed, 0)):
         if not isinstance(value, int) or isinstance(value, bool) or value < low:
             raise DaggerInputError(f"{name} must be an integer >= {low}, got {value!r}")
+    if cfg.augment not in AUGMENTS:
+        raise DaggerInputError(f"augment must be one of {', '.join(AUGMENTS)}, got {cfg.augment!r}")
     for name, value in (("beta", cfg.beta), ("beta_decay", cfg.beta_decay)):
         if not 0.0 <= value <= 1.0:
             raise DaggerInputError(f"{name} must be in 0..1, got {value!r}")
@@ -133,7 +143,7 @@ def run_dagger(cfg: DaggerConfig, log=print) -> list[dict]:
         rollouts = _write_rollouts(cfg, build, records, folder / "rollouts", round_, beta)
         previous = cfg.root if round_ == 1 else cfg.work / f"round_{round_ - 1}" / "dataset"
         dataset = aggregate([previous, rollouts], folder / "dataset", repo_id=f"local/dagger_round_{round_}")
-        checkpoint = _train(cfg, checkpoint, dataset, folder / "train")
+        checkpoint = _train(cfg, checkpoint, _training_data(cfg, dataset, round_), folder / "train")
         rows.append({"round": round_, "beta": beta, "checkpoint": str(checkpoint), "dataset": str(dataset),
                      "rollout_success": float(np.mean([r.success for r in records])),
                      "policy_step_share": _policy_share(records),
@@ -242,6 +252,17 @@ def aggregate(roots: list[Path], out: Path, repo_id: str) -> Path:
         repair_sidecar(merged, list(roots), command=f"lerobot-lang dagger: aggregate of {', '.join(map(str, roots))}")
         publish(merged, out, workspace, overwrite=False)
     return out
+
+
+def _training_data(cfg: DaggerConfig, dataset: Path, round_: int) -> Path:
+    """The round's aggregate, or with ``augment="asor"`` its ASOR streams copy beside it."""
+    if cfg.augment == "none":
+        return dataset
+    from lerobot_lang.augment.asor import augment_asor
+
+    return augment_asor(dataset, dataset.with_name("dataset_asor"), sprites="sim", seed=cfg.seed + round_,
+                        repo_id=f"local/dagger_round_{round_}_asor",
+                        command=f"lerobot-lang dagger: ASOR streams of {dataset}").out
 
 
 def _train(cfg: DaggerConfig, checkpoint: Path, dataset: Path, out: Path) -> Path:

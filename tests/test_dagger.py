@@ -12,8 +12,9 @@ import numpy as np
 import pytest
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from dataset_builders.dagger import DaggerConfig, DaggerInputError, run_dagger
+from dataset_builders.dagger import DaggerConfig, DaggerInputError, _training_data, run_dagger
 from dataset_builders.sim import build_sim
+from lerobot_lang.augment.asor import STREAMS, TARGET_FEATURE, stream_feature
 from lerobot_lang.envs.episode import ACTOR_EXPERT, ACTOR_FEATURE, ACTOR_POLICY
 from lerobot_lang.envs.rollout import collect_episode
 
@@ -109,3 +110,17 @@ def test_a_source_that_is_not_a_sim_build_is_refused_before_anything_is_written(
     with pytest.raises(DaggerInputError, match="beta must be in 0..1"):
         run_dagger(DaggerConfig(policy=policy, root=data, out=tmp_path / "out", beta=1.5))
     assert not (tmp_path / "out").exists() and not (tmp_path / "out.dagger").exists()
+
+
+def test_an_asor_run_trains_each_round_on_the_aggregates_asor_streams(pick_and_policy, tmp_path):
+    data, policy = pick_and_policy
+    with pytest.raises(DaggerInputError, match="augment must be one of none, asor"):
+        run_dagger(DaggerConfig(policy=policy, root=data, out=tmp_path / "out", augment="clutter"))
+    aggregate = build_sim("pick", 1, 0, tmp_path / "round_1" / "dataset", camera_size=(32, 32)).out
+    cfg = DaggerConfig(policy=policy, root=data, out=tmp_path / "agg", augment="asor")
+    assert _training_data(DaggerConfig(policy=policy, root=data, out=tmp_path / "agg"), aggregate, 1) == aggregate
+    streams = _training_data(cfg, aggregate, 1)
+    assert streams == tmp_path / "round_1" / "dataset_asor"
+    features = LeRobotDataset("local/asor", root=streams).meta.features
+    camera = "observation.images.top"
+    assert {stream_feature(camera, s) for s in STREAMS} | {TARGET_FEATURE, camera} <= set(features)

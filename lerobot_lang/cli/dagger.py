@@ -24,6 +24,9 @@ EXAMPLES = """examples:
   # 3 rounds of 20 rollouts, 2,000 training steps each, from a checkpoint trained on data/pick
   lerobot-lang dagger --policy outputs/train/fcvn_pick/checkpoints/last/pretrained_model \\
       --root data/pick --out data/pick_dagger --rounds 3 --episodes 20 --steps 2000
+  # an ASOR policy: --root is the plain build its asor-clutter copy was made from
+  lerobot-lang dagger --policy outputs/train/asor_ea/checkpoints/last/pretrained_model \\
+      --root data/pick --out data/pick_dagger --augment asor
   # pass lerobot-train flags to every round's training
   lerobot-lang dagger ... --train-arg=--batch_size=16 --train-arg=--dataset.video_backend=frame_cache
 """
@@ -48,6 +51,10 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--work", type=Path, default=None, help="rounds, checkpoints and progress (default OUT.dagger)")
     parser.add_argument("--train-arg", dest="train_args", action="append", default=[], metavar="FLAG",
                         help="an extra lerobot-train flag for every round, e.g. --train-arg=--batch_size=16 (repeatable)")
+    parser.add_argument("--augment", choices=("none", "asor"), default="none",
+                        help="asor: train each round on the aggregate's ASOR synthetic-clutter copy (augment "
+                             "asor-clutter --sprites sim), as asor_ia / asor_ea need; --root stays the plain build "
+                             "(default none)")
     parser.add_argument("--overwrite", action="store_true", help="start afresh, replacing OUT and the work folder")
     parser.set_defaults(run=run)
 
