@@ -13,11 +13,18 @@ from **one** row read (``hf_dataset.select_columns(keys)[rows]``, through lerobo
 transform: one read for FCVN's frame pair, one for an action chunk) and the video
 keys' timestamps from the ``timestamp`` column, read once per reader. The values are the ones lerobot's
 reads return (``tests/test_delta_rows.py``); every other backend keeps lerobot's reads unchanged.
+
+Both reads, the sample's own row (lerobot's ``get_item`` reads ``hf_dataset[idx]``) and its windows,
+come from the reader's :class:`lerobot_lang.row_table.RowTable` (the dataset read once), so that no
+sample goes through ``datasets``' row formatting; a key the table holds only as per-row values falls
+back to the one-read window above.
 """
 
 from __future__ import annotations
 
 import torch
+
+from lerobot_lang.row_table import TableRows, episodes_of, source_dataset, table_of
 
 
 def _relative(reader, absolute: list[int]) -> list[int]:
@@ -32,28 +39,34 @@ def query_rows_once(reader, query_indices: dict[str, list[int]]) -> dict[str, to
     for key, rows in query_indices.items():
         if key not in reader._meta.video_keys:
             windows.setdefault(tuple(rows), []).append(key)
-    result = {}
+    table, result = table_of(reader), {}
     for rows, keys in windows.items():
-        batch = _columns(reader, keys)[_relative(reader, list(rows))]
-        result.update({k: torch.stack(batch[k]) for k in keys})
+        relative = _relative(reader, list(rows))
+        from_table = {k: table.rows(k, relative) for k in keys}
+        result.update({k: v for k, v in from_table.items() if v is not None})
+        rest = [k for k, v in from_table.items() if v is None]
+        if rest:
+            batch = _columns(reader, rest)[relative]
+            result.update({k: torch.stack(batch[k]) for k in rest})
     return result
 
 
 def _columns(reader, keys: list[str]):
     """``hf_dataset`` restricted to ``keys`` (a row read then decodes no other image column), kept per reader."""
+    dataset = source_dataset(reader)
     views = getattr(reader, "_lerobot_lang_views", None)
-    if views is None or views[0] is not reader.hf_dataset:
-        views = reader._lerobot_lang_views = (reader.hf_dataset, {})
+    if views is None or views[0] is not dataset:
+        views = reader._lerobot_lang_views = (dataset, {})
     if tuple(keys) not in views[1]:
-        views[1][tuple(keys)] = reader.hf_dataset.select_columns(keys)
+        views[1][tuple(keys)] = dataset.select_columns(keys)
     return views[1][tuple(keys)]
 
 
 def timestamps_of(reader, absolute: list[int]) -> list[float]:
     """The ``timestamp`` values of ``absolute`` rows, from the column read once per reader."""
     column = getattr(reader, "_lerobot_lang_timestamps", None)
-    if column is None or len(column) != len(reader.hf_dataset):
-        column = torch.tensor(reader.hf_dataset.data.column("timestamp").to_numpy())
+    if column is None or len(column) != len(source_dataset(reader)):
+        column = torch.tensor(source_dataset(reader).data.column("timestamp").to_numpy())
         reader._lerobot_lang_timestamps = column
     return column[_relative(reader, absolute)].tolist()
 
@@ -66,6 +79,18 @@ def install(backend: str) -> None:
     if getattr(lerobot_query, "delta_rows", False):
         return
     lerobot_timestamps = DatasetReader._get_query_timestamps
+    lerobot_get_item = DatasetReader.get_item
+
+    def get_item(self, idx):
+        if self._video_backend != backend:
+            return lerobot_get_item(self, idx)
+        dataset, episodes = self.hf_dataset, self._meta.episodes
+        self.hf_dataset = TableRows(table_of(self))  # lerobot's get_item reads its row from the table,
+        self._meta.episodes = episodes_of(self) or episodes  # and its episode's from the episodes read once
+        try:
+            return lerobot_get_item(self, idx)
+        finally:
+            self.hf_dataset, self._meta.episodes = dataset, episodes
 
     def _query_hf_dataset(self, query_indices):
         if self._video_backend != backend:
@@ -81,5 +106,7 @@ def install(backend: str) -> None:
     _query_hf_dataset.delta_rows = True
     _query_hf_dataset.__doc__ = "lerobot's _query_hf_dataset; one row read with frame_cache (lerobot_lang.delta_rows)"
     _get_query_timestamps.__doc__ = "lerobot's _get_query_timestamps; a cached column with frame_cache"
+    get_item.__doc__ = "lerobot's get_item; the row from lerobot_lang.row_table with frame_cache"
+    DatasetReader.get_item = get_item
     DatasetReader._query_hf_dataset = _query_hf_dataset
     DatasetReader._get_query_timestamps = _get_query_timestamps

@@ -47,7 +47,7 @@ FORMAT = "lerobot_lang frame cache v1 (rgb24 uint8, pyav)"
 ENV_VAR = "LEROBOT_LANG_FRAME_CACHE"
 _FRAMES, _META = "frames.u8", "meta.json"
 _log = logging.getLogger(__name__)
-_open: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # (cache dir, path, size, mtime) -> frames, times
+_open: dict[tuple, tuple[np.ndarray, np.ndarray]] = {}  # (cache dir's env, path, inode, size, mtime) -> frames, times
 
 
 def cache_dir() -> Path:
@@ -69,12 +69,12 @@ def video_key(video_path: Path) -> str:
 
 def cached_frames(video_path: Path | str) -> tuple[np.ndarray, np.ndarray]:
     """``(frames (n, H, W, 3) uint8 memmap, times (n,) seconds)`` of a video, decoding it on first use."""
-    video_path = Path(video_path)
-    stat = video_path.stat()
-    root = cache_dir()
-    handle = (str(root), str(video_path.resolve()), stat.st_size, stat.st_mtime_ns)
+    stat = os.stat(video_path)  # one system call a sample: an edited file gets a new handle
+    handle = (os.environ.get(ENV_VAR), os.environ.get("XDG_CACHE_HOME"), str(video_path), stat.st_ino, stat.st_size,
+              stat.st_mtime_ns)
     if handle not in _open:
-        entry = root / video_key(video_path)
+        video_path = Path(video_path)
+        entry = cache_dir() / video_key(video_path)
         if not (entry / _META).is_file():
             _decode_into(video_path, entry)
         meta = json.loads((entry / _META).read_text())

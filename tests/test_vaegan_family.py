@@ -537,3 +537,31 @@ def test_chunked_inference_runs_a_chunks_commands_in_turn_while_the_lstm_reads_e
         [chunk[:, 0] for chunk in chunks]
     for command, want in zip(commands, expected, strict=True):
         assert torch.allclose(command, want, atol=1e-6)
+
+
+@pytest.mark.parametrize("policy_type", ["vaegan_mdn", "tfa", "tfa_learned", "asor_ia", "asor_ea"])
+def test_visual_loss_frames_feeds_g_and_d_the_windows_last_frames_and_the_motor_every_frame(policy_type):
+    learned = policy_type == "tfa_learned"
+    extra = {"teacher": "learned"} if learned else {}
+    seen = {}
+
+    def rows_into(name):
+        def hook(module, inputs):
+            seen.setdefault(name, set()).add(inputs[0].shape[0])
+        return hook
+
+    for keep, generator_rows in ((None, 6), (1, 2)):  # 2 windows of 3 frames
+        policy = make_policy("tfa" if learned else policy_type, sequence_length=3, visual_loss_frames=keep, **extra)
+        policy.train()
+        seen.clear()
+        policy.generator.register_forward_pre_hook(rows_into("generator"))
+        policy.discriminator.register_forward_pre_hook(rows_into("discriminator"))
+        policy.motor.register_forward_pre_hook(lambda module, inputs: seen.setdefault("motor_steps", set()).add(inputs[0].shape[1]))
+        loss, metrics = policy.forward(training_batch(steps=3))
+        loss.backward()
+        assert np.isfinite(loss.item()) and metrics["discriminator_loss"] > 0
+        # G decodes each generated stream's selected frames (and a noise batch of as many for D)
+        assert seen["generator"] == {generator_rows}
+        assert all(n % generator_rows == 0 for n in seen["discriminator"]) and seen["motor_steps"] == {3}
+    with pytest.raises(ValueError, match="visual_loss_frames must be None or 1..sequence_length"):
+        make_policy(policy_type if not learned else "tfa", sequence_length=3, visual_loss_frames=4)

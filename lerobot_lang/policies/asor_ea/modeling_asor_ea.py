@@ -27,6 +27,7 @@ class AsorEAPolicy(VaeGanMdnFramework):
     config_class = AsorEAConfig
     name = "asor_ea"
     n_generated_images = 2
+    motor_streams = ("", "_asor_da")
 
     def __init__(self, config: AsorEAConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs):
         super().__init__(config, dataset_stats, dataset_meta, **kwargs)
@@ -41,26 +42,27 @@ class AsorEAPolicy(VaeGanMdnFramework):
         """E(M): the encoder sees only the masked frame, never the task (Sec. "ASOR with Explicit Attention")."""
         return self.encoder(self.attend(image, task)[1])
 
-    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+    def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         c = self.config
         image = {suffix: frames[c.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
         latents, masked, priors, adversarial, masked_pairs, l1, classification = {}, {}, [], [], [], [], []
         for suffix, target in RECONSTRUCTION_TARGETS.items():
-            attention, masked[suffix], logits = self.attend(image[suffix], task)
+            motor = suffix in self.motor_streams  # every frame, else only rows' frames
+            attention, masked[suffix], logits = self.attend(image[suffix], task if motor else rows(task))
             latents[suffix], prior = sample_and_prior(*self.encoder(masked[suffix]))
             priors.append(prior)
-            frame_out, masked_out = self.generator(latents[suffix])
-            adversarial.append((frame_out, image[target]))  # only O' goes to D
-            masked_pairs.append((masked_out, masked[suffix].detach()))  # code: no gradient into the attention
+            frame_out, masked_out = self.generator(rows(latents[suffix]))
+            adversarial.append((frame_out, rows(image[target])))  # only O' goes to D
+            masked_pairs.append((masked_out, rows(masked[suffix]).detach()))  # code: no gradient into the attention
             l1.append(attention.mean())
             if suffix not in WITHOUT_TARGET:
-                classification.append(class_loss(logits, labels))
+                classification.append(class_loss(logits, labels if motor else tuple(map(rows, labels))))
         similarity = (F.mse_loss(masked[""], masked["_asor_da"]) + F.mse_loss(masked["_asor_ea"], masked["_asor_eac"]))
         extra = {
             "attention_l1": c.attention_l1_weight * torch.stack(l1).mean(),
             "attention_class": c.attention_class_weight * torch.stack(classification).mean(),
             "attention_similarity": c.attention_similarity_weight * similarity,
         }
-        return VisualPass(motor_latents=[latents[""], latents["_asor_da"]], real_images=[image[""], image["_asor_ea"]],
+        return VisualPass(motor_latents=[latents[""], latents["_asor_da"]], real_images=[rows(image[""]), image["_asor_ea"]],
                           adversarial_pairs=adversarial, reconstruction_pairs=masked_pairs,
                           prior=sum(priors) / len(priors), extra_losses=extra)

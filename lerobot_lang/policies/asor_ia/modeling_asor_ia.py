@@ -16,15 +16,17 @@ class AsorIAPolicy(VaeGanMdnFramework):
     config_class = AsorIAConfig
     name = "asor_ia"
     encoder_uses_task = True
+    motor_streams = ("", "_asor_da")
 
-    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+    def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         image = {suffix: frames[self.config.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
         latents, priors, pairs = {}, [], []
         for suffix, target in RECONSTRUCTION_TARGETS.items():
-            latents[suffix], prior = sample_and_prior(*self.encode(image[suffix], task))
+            stream_task = task if suffix in self.motor_streams else rows(task)
+            latents[suffix], prior = sample_and_prior(*self.encode(image[suffix], stream_task))
             priors.append(prior)
-            (reconstruction,) = self.generator(latents[suffix])
-            pairs.append((reconstruction, image[target]))
+            (reconstruction,) = self.generator(rows(latents[suffix]))
+            pairs.append((reconstruction, rows(image[target])))
         return VisualPass(motor_latents=[latents[""], latents["_asor_da"]],
-                          real_images=[image[""], image["_asor_ea"]],  # single-target real frames (eq 5.1)
+                          real_images=[rows(image[""]), image["_asor_ea"]],  # single-target real frames (eq 5.1)
                           adversarial_pairs=pairs, prior=sum(priors) / len(priors))

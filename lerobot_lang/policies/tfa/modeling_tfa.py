@@ -40,11 +40,13 @@ class TFAPolicy(VaeGanMdnFramework):
                   "teacher_class": self.config.teacher_class_weight * class_loss((shape_logits, colour_logits), labels)}
         return apply_attention(frame, attention).detach(), losses  # trained apart: m is only a target
 
-    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+    def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         frame = frames[self.config.camera_key]
-        masked, teacher_losses = self.teacher_masked_frame(frame, task, class_ids, labels, objects)
+        seen = rows(frame)  # the frames with visual losses
+        masked, teacher_losses = self.teacher_masked_frame(seen, rows(task), rows(class_ids),
+                                                           tuple(map(rows, labels)), None if objects is None else rows(objects))
         z, prior = sample_and_prior(*self.encode(frame, task))
-        frame_out, masked_out = self.generator(z)
-        return VisualPass(motor_latents=[z], real_images=[frame, masked],
-                          adversarial_pairs=[(frame_out, frame), (masked_out, masked)], prior=prior,
+        frame_out, masked_out = self.generator(rows(z))
+        return VisualPass(motor_latents=[z], real_images=[seen, masked],
+                          adversarial_pairs=[(frame_out, seen), (masked_out, masked)], prior=prior,
                           extra_losses=teacher_losses)

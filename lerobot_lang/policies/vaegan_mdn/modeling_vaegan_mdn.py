@@ -16,9 +16,9 @@ class VaeGanMdnPolicy(VaeGanMdnFramework):
     config_class = VaeGanMdnConfig
     name = "vaegan_mdn"
 
-    def visual_pass(self, frames, task, class_ids, labels, objects) -> VisualPass:
+    def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         frame = frames[self.config.camera_key]
         z, prior = sample_and_prior(*self.encode(frame, task))
-        (reconstruction,) = self.generator(z)
-        return VisualPass(motor_latents=[z], real_images=[frame], adversarial_pairs=[(reconstruction, frame)],
-                          prior=prior)
+        (reconstruction,) = self.generator(rows(z))
+        return VisualPass(motor_latents=[z], real_images=[rows(frame)],
+                          adversarial_pairs=[(reconstruction, rows(frame))], prior=prior)

@@ -101,6 +101,13 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     None: True exactly when they do (``shared_state_action_range``), resolved when the policy is built."""
     sequence_length: int = 4
     """S frames per training sample over which the LSTM is unrolled (the authors' sequence 4)."""
+    visual_loss_frames: int | None = None
+    """Frames of each training window whose visual losses are computed (reconstruction, the GAN
+    terms, D's step, the attention terms of the ASOR types' clutter-only streams): None, all
+    ``sequence_length`` (the authors'); k, the window's last k. Every frame of the streams that feed
+    the motor network is still encoded for it (and for the prior), so the LSTM still unrolls over the
+    whole window; G and D see k / ``sequence_length`` of the frames. Ours, a CPU lever (RESULTS.md,
+    issue 15: the conv passes of G and D are most of a step)."""
     inference_memory: str = "carry"
     """How the LSTM's state reaches step t at inference. ``carry`` (the authors'): the state is carried
     from step to step and reset every ``memory_reset_every`` steps, which training, unrolled over
@@ -149,6 +156,9 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
         self.check_action_chunks()
         if self.sequence_length < 1 or self.memory_reset_every < 1:
             raise ValueError("sequence_length and memory_reset_every must be >= 1")
+        if self.visual_loss_frames is not None and not 1 <= self.visual_loss_frames <= self.sequence_length:
+            raise ValueError(f"visual_loss_frames must be None or 1..sequence_length ({self.sequence_length}), "
+                             f"got {self.visual_loss_frames}")
         if self.n_obs_steps != 1:
             raise ValueError(f"the VAE-GAN family reads one observation per step, got n_obs_steps={self.n_obs_steps}")
 

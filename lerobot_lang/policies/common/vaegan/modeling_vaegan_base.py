@@ -24,7 +24,8 @@ Data per training sample
 ------------------------
 ``sequence_length`` S consecutive frames (``observation_delta_indices``): the motor network's LSTM is
 unrolled over them from a zero state and the MDN NLL (eq 4.9) is taken on each frame's ``action``
-(the next joint command), masked by ``action_is_pad``. Every visual loss uses all S frames. At
+(the next joint command), masked by ``action_is_pad``. Every visual loss uses all S frames, or the
+window's last ``visual_loss_frames`` (:class:`VisualRows`; the motor streams are still encoded on all S). At
 inference the LSTM state is carried from step to step and reset every ``memory_reset_every`` steps
 (the authors reset it every 60 steps on the robot, §3.3); the action is the mean of the most
 probable MDN component (§3.3) and the latent is the encoder's mean mu_z.
@@ -58,6 +59,25 @@ from .networks import ConvEncoder, Discriminator, Generator, MotorMDN, TaskAtten
 from .task_codes import TaskVocabulary, object_labels, target_class_ids, task_one_hot
 
 
+@dataclass(frozen=True)
+class VisualRows:
+    """The frames of a batch of ``windows`` x ``steps`` frames (rows ordered window by window) that
+    carry the visual losses: each window's last ``keep`` (all when ``keep`` is None).
+
+    Called on a tensor of ``windows * steps`` rows it returns those rows; a tensor that has only them
+    already (a stream the framework encoded on them alone) is returned as it is.
+    """
+
+    windows: int
+    steps: int
+    keep: int | None = None
+
+    def __call__(self, x: torch.Tensor) -> torch.Tensor:
+        if self.keep is None or self.keep >= self.steps or x.shape[0] != self.windows * self.steps:
+            return x
+        return x.unflatten(0, (self.windows, self.steps))[:, self.steps - self.keep:].flatten(0, 1)
+
+
 @dataclass
 class VisualPass:
     """What one type's visual network produced for a batch of frames (all (N, ...) with N = B*S)."""
@@ -85,6 +105,9 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     """E(x, I_c) (TFA, ASOR-IA) instead of E(x) ([56], ASOR-EA's E(M))."""
     n_generated_images = 1
     """G's outputs: 1 (the frame) or 2 (the frame and the masked frame)."""
+    motor_streams: tuple[str, ...] = ("",)
+    """Stream suffixes whose latents feed the motor network (encoded on every frame of a window);
+    the other training streams are encoded on the :class:`VisualRows` only."""
 
     def __init__(self, config: VaeGanMdnBaseConfig, dataset_stats: dict | None = None, dataset_meta=None, **kwargs):
         super().__init__(config)
@@ -112,7 +135,10 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         return self.encoder(image, task if self.encoder_uses_task else None)
 
     def visual_pass(self, frames: dict[str, torch.Tensor], task: torch.Tensor, class_ids: torch.Tensor,
-                    labels: tuple[torch.Tensor, torch.Tensor], objects: torch.Tensor) -> VisualPass:
+                    labels: tuple[torch.Tensor, torch.Tensor], objects: torch.Tensor, rows: VisualRows) -> VisualPass:
+        """Every tensor argument has one row per frame of the batch's windows, but the streams not in
+        ``motor_streams`` have only ``rows``' frames; the returned images and pairs must have
+        ``rows``' frames (``rows(x)`` selects them)."""
         raise NotImplementedError
 
     # ------------------------------------------------------------------ lerobot API
@@ -173,15 +199,19 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         objects = None  # the detection rows: only the parsed task and TFA's box teacher read them
         if self.config.task_code == "parse":
             objects = batch[OBS_OBJECTS].reshape(-1, batch[OBS_OBJECTS].shape[-1] // OBJECT_ROW_DIM, OBJECT_ROW_DIM)
+        rows = VisualRows(task.shape[0], steps, self.config.visual_loss_frames)
+        motor_keys = set(map(self.config.stream_key, self.motor_streams))
         keys = [self.config.camera_key, *map(self.config.stream_key, self.config.training_streams)]
         frames = {key: self._network_frames(batch[key]) for key in keys}
-        visual = self.visual_pass(frames, frame_task, frame_ids, labels, objects)
+        frames = {key: value if key in motor_keys else rows(value) for key, value in frames.items()}
+        visual = self.visual_pass(frames, frame_task, frame_ids, labels, objects, rows)
+        visual_labels = tuple(rows(label) for label in labels)
 
         metrics = {}
         if self.training and torch.is_grad_enabled():
-            metrics["discriminator_loss"] = self._discriminator_step(visual, labels)
+            metrics["discriminator_loss"] = self._discriminator_step(visual, visual_labels)
         with frozen(self.discriminator):
-            adversarial, feature_matching = self._generator_terms(visual, labels)
+            adversarial, feature_matching = self._generator_terms(visual, visual_labels)
         pairs = visual.adversarial_pairs + visual.reconstruction_pairs
         reconstruction = torch.stack([F.mse_loss(generated, target) for generated, target in pairs]).mean()
         motor = self._motor_loss(visual.motor_latents, task, batch, steps)
