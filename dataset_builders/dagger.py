@@ -12,9 +12,14 @@ Each round ``r`` (1, 2, ...) of a run:
    rebuilt by uid (:func:`lerobot_lang.repair.repair_sidecar`): ``WORK/round_r/dataset``, checked.
 3. **Train** from the current checkpoint on the aggregate (with ``augment="asor"``, on its ASOR
    synthetic-clutter copy ``WORK/round_r/dataset_asor``, made by ``augment asor-clutter --sprites sim``
-   as the ASOR types' training data is): an unmodified ``lerobot-train
-   --policy.path=<checkpoint>`` for ``steps`` steps (the weights carry over; the optimizer starts
-   afresh, and the normalisation stats become the aggregate's, as lerobot's fine-tuning does).
+   as the ASOR types' training data is): an unmodified ``lerobot-train --resume=true`` from the
+   checkpoint's training state for ``steps`` more steps (weights, optimizer and step count carry over,
+   and so does the checkpoint's processor: lerobot keeps a resumed run's normalisation stats). Not
+   ``--policy.path``: lerobot's fine-tuning overwrites the saved normaliser with the new dataset's raw
+   min/max, which undoes our policies' widened and state/action-shared range (``common/processor_minmax``)
+   that the residual policies' offsets are taken in (rvlnbert's DAgger arm fell to Dtc 0 that way,
+   RESULTS.md). A checkpoint without its ``training_state`` folder is fine-tuned with ``--policy.path``,
+   with a warning.
 4. **Evaluate** the new checkpoint alone (``lerobot-lang bench``'s benign protocol, its unseen
    scenes) on ``eval_episodes`` episodes.
 
@@ -143,7 +148,7 @@ def run_dagger(cfg: DaggerConfig, log=print) -> list[dict]:
         rollouts = _write_rollouts(cfg, build, records, folder / "rollouts", round_, beta)
         previous = cfg.root if round_ == 1 else cfg.work / f"round_{round_ - 1}" / "dataset"
         dataset = aggregate([previous, rollouts], folder / "dataset", repo_id=f"local/dagger_round_{round_}")
-        checkpoint = _train(cfg, checkpoint, _training_data(cfg, dataset, round_), folder / "train")
+        checkpoint = _train(cfg, checkpoint, _training_data(cfg, dataset, round_), folder / "train", log)
         rows.append({"round": round_, "beta": beta, "checkpoint": str(checkpoint), "dataset": str(dataset),
                      "rollout_success": float(np.mean([r.success for r in records])),
                      "policy_step_share": _policy_share(records),
@@ -265,20 +270,34 @@ def _training_data(cfg: DaggerConfig, dataset: Path, round_: int) -> Path:
                         command=f"lerobot-lang dagger: ASOR streams of {dataset}").out
 
 
-def _train(cfg: DaggerConfig, checkpoint: Path, dataset: Path, out: Path) -> Path:
-    argv = [str(Path(sys.executable).parent / "lerobot-train"), f"--policy.path={checkpoint}",
+def _train(cfg: DaggerConfig, checkpoint: Path, dataset: Path, out: Path, log=print) -> Path:
+    argv = [str(Path(sys.executable).parent / "lerobot-train"), *_start_from(checkpoint, cfg.steps, log),
             f"--dataset.repo_id=local/{dataset.parent.name}", f"--dataset.root={dataset}", "--dataset.video_backend=pyav",
-            f"--steps={cfg.steps}", f"--save_freq={cfg.steps}", "--env_eval_freq=0", "--num_workers=0",
+            f"--save_freq={cfg.steps}", "--env_eval_freq=0", "--num_workers=0",
             f"--seed={cfg.seed + 1000}", "--policy.push_to_hub=false", "--policy.device=cpu", f"--output_dir={out}",
             *cfg.train_args]
-    log = out.with_name("train.log")
-    with log.open("w") as handle:
+    log_file = out.with_name("train.log")
+    with log_file.open("w") as handle:
         done = subprocess.run(argv, stdout=handle, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"})
     trained = out / "checkpoints" / "last" / "pretrained_model"
     if done.returncode != 0 or not (trained / "config.json").is_file():
-        tail = "\n".join(log.read_text().splitlines()[-15:])
-        raise Failure(f"lerobot-train exited {done.returncode} in {out} (log: {log})", details=tail)
+        tail = "\n".join(log_file.read_text().splitlines()[-15:])
+        raise Failure(f"lerobot-train exited {done.returncode} in {out} (log: {log_file})", details=tail)
     return trained
+
+
+def _start_from(checkpoint: Path, steps: int, log=print) -> list[str]:
+    """lerobot-train flags that go on from ``checkpoint`` for ``steps`` more steps: a resume of its
+    training state (the saved normaliser kept), else a ``--policy.path`` fine-tune (module doc)."""
+    from lerobot.utils.constants import TRAINING_STATE_DIR, TRAINING_STEP
+
+    step_file = checkpoint.parent / TRAINING_STATE_DIR / TRAINING_STEP
+    if (checkpoint / "train_config.json").is_file() and step_file.is_file():
+        done = int(json.loads(step_file.read_text())["step"])
+        return [f"--config_path={checkpoint / 'train_config.json'}", "--resume=true", f"--steps={done + steps}"]
+    log(f"{checkpoint}: no {TRAINING_STATE_DIR}/ beside it, so it is fine-tuned with --policy.path: lerobot then "
+        "replaces its normaliser stats by the new dataset's raw min/max (our shared, widened range is lost)")
+    return [f"--policy.path={checkpoint}", f"--steps={steps}"]
 
 
 def _evaluate(cfg: DaggerConfig, build: dict, checkpoint: Path, out: Path) -> float | None:

@@ -10,7 +10,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
+from safetensors.torch import load_file
 
 from dataset_builders.dagger import DaggerConfig, DaggerInputError, _training_data, run_dagger
 from dataset_builders.sim import build_sim
@@ -85,7 +87,14 @@ def test_a_dagger_round_yields_a_dataset_lerobots_merge_accepts_with_the_actor_c
     assert [r["round"] for r in rows] == [0, 1] and 0 < rows[1]["policy_step_share"] < 1
     work = tmp_path / "agg.dagger"
     assert json.loads((work / "progress.json").read_text())["rounds"] == rows and (work / "success.png").is_file()
-    assert (Path(rows[1]["checkpoint"]) / "model.safetensors").is_file()
+    trained = Path(rows[1]["checkpoint"])
+    assert (trained / "model.safetensors").is_file()
+    # resumed, not fine-tuned: the step count goes on and the saved normaliser (LP's widened,
+    # state/action-shared range) is the starting checkpoint's, not the aggregate's raw min/max
+    assert json.loads((trained.parent / "training_state" / "training_step.json").read_text())["step"] == 20 + 5
+    name = "policy_preprocessor_step_3_normalizer_processor.safetensors"
+    saved, kept = load_file(policy / name), load_file(trained / name)
+    assert saved.keys() == kept.keys() and all(torch.equal(saved[k], kept[k]) for k in saved if not k.endswith("count"))
     out = LeRobotDataset("local/agg", root=tmp_path / "agg")
     assert out.meta.total_episodes == 3 and ACTOR_FEATURE in out.meta.features
     actors = np.asarray(out.hf_dataset.with_format(None)[ACTOR_FEATURE]).reshape(-1)

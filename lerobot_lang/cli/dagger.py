@@ -13,7 +13,9 @@ each round); labels every visited state with the expert's action, replanned from
 joints; writes the rollouts with the dataset's features plus the per-frame `actor` column (0 expert,
 1 policy; `build sim` writes 0); aggregates them with the previous data (lerobot's
 aggregate_datasets); and fine-tunes the checkpoint on the aggregate with an unmodified
-`lerobot-train --policy.path=...` for --steps steps. The policy alone is evaluated before round 1 and
+`lerobot-train --resume=true` from the checkpoint's training state for --steps more steps (weights,
+optimizer, step count and the saved normaliser carry over; a checkpoint without training_state/ is
+fine-tuned with --policy.path instead, with a warning). The policy alone is evaluated before round 1 and
 after each round (`lerobot-lang bench`'s benign protocol, unseen scenes).
 
 OUT is the aggregated dataset after the last complete round. The work folder (default OUT.dagger)
