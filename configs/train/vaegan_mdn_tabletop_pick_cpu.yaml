@@ -18,8 +18,14 @@ policy:
   widths: [16, 32, 64, 64]
   sequence_length: 4
   mdn_sigma: diagonal      # one sigma per joint (the authors': one per component; RESULTS.md, issue 15 memorise)
-  optimizer_lr: 0.0003
-  discriminator_lr: 0.0003
+  # issue 15's memorise levers (RESULTS.md): Adam 1e-3, chunks of 10 commands blended by ACT's temporal
+  # ensembling, and G / D on each window's last frame only (the motor still reads all 4 frames)
+  optimizer_lr: 0.001
+  discriminator_lr: 0.001
+  chunk_size: 10
+  n_action_steps: 1
+  temporal_ensemble_coeff: 0.01
+  visual_loss_frames: 1
 env:
   type: lang_tabletop
   task: pick
