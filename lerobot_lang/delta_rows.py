@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import torch
 
-from lerobot_lang.row_table import TableRows, episodes_of, source_dataset, table_of
+from lerobot_lang.row_table import TableRows, episodes_of, source_dataset, table_of, tasks_of
 
 
 def _relative(reader, absolute: list[int]) -> list[int]:
@@ -84,13 +84,14 @@ def install(backend: str) -> None:
     def get_item(self, idx):
         if self._video_backend != backend:
             return lerobot_get_item(self, idx)
-        dataset, episodes = self.hf_dataset, self._meta.episodes
+        dataset, episodes, tasks = self.hf_dataset, self._meta.episodes, self._meta.tasks
         self.hf_dataset = TableRows(table_of(self))  # lerobot's get_item reads its row from the table,
-        self._meta.episodes = episodes_of(self) or episodes  # and its episode's from the episodes read once
+        self._meta.episodes = episodes_of(self) or episodes  # its episode's from the episodes read once
+        self._meta.tasks = tasks_of(self) or tasks  # and its sentence from the task names read once
         try:
             return lerobot_get_item(self, idx)
         finally:
-            self.hf_dataset, self._meta.episodes = dataset, episodes
+            self.hf_dataset, self._meta.episodes, self._meta.tasks = dataset, episodes, tasks
 
     def _query_hf_dataset(self, query_indices):
         if self._video_backend != backend:

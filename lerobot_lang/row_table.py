@@ -18,7 +18,8 @@ Memory: the table holds the dataset's non-video columns in RAM, decoded (a 64² 
 a frame; 17,500 frames are 215 MB), once per process that reads it (lerobot-train's loader workers
 each build their own). The table is built on a reader's first sample and rebuilt when its
 ``hf_dataset`` is replaced (lerobot reloads it after a dataset grows). The episodes table lerobot
-reads two or three times a sample is read once too (:class:`EpisodeRows`). Selected with the frame cache
+reads two or three times a sample is read once too (:class:`EpisodeRows`), and so is the task table's
+sentence lookup (:class:`TaskNames`). Selected with the frame cache
 (:mod:`lerobot_lang.frame_cache`); every other backend keeps lerobot's reads.
 """
 
@@ -142,6 +143,38 @@ def episodes_of(reader) -> EpisodeRows | None:
     if rows is None or rows.source is not episodes:
         rows = reader._lerobot_lang_episodes = EpisodeRows(episodes)
     return rows
+
+
+class TaskNames:
+    """Stands in for ``meta.tasks`` inside lerobot's ``get_item``, which reads a sample's sentence as
+    ``meta.tasks.iloc[task_index].name`` (a pandas row lookup, 0.15 ms a sample): the same positional
+    lookup over the task table's index, read once."""
+
+    def __init__(self, tasks):
+        self.source = tasks
+        self.names = list(tasks.index)
+        self.iloc = self
+
+    def __getitem__(self, position):
+        return _Named(self.names[int(position)])
+
+
+class _Named:
+    __slots__ = ("name",)
+
+    def __init__(self, name):
+        self.name = name
+
+
+def tasks_of(reader) -> TaskNames | None:
+    """The reader's :class:`TaskNames` (None while the metadata has no task table)."""
+    tasks = reader._meta.tasks
+    if isinstance(tasks, TaskNames) or tasks is None:
+        return tasks
+    names = getattr(reader, "_lerobot_lang_tasks", None)
+    if names is None or names.source is not tasks:
+        names = reader._lerobot_lang_tasks = TaskNames(tasks)
+    return names
 
 
 def _plain_copy(value):

@@ -8,7 +8,7 @@ from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.sim import build_sim
 from lerobot_lang import frame_cache
-from lerobot_lang.row_table import EpisodeRows, RowTable, TableRows, table_of
+from lerobot_lang.row_table import EpisodeRows, RowTable, TableRows, TaskNames, table_of
 
 CAMERA = "observation.images.top"
 
@@ -55,6 +55,7 @@ def test_a_sample_does_not_share_memory_with_the_table(build, tmp_path, monkeypa
     _equal(LeRobotDataset("local/pick", root=build, video_backend="pyav")[3], ours[3], 3)
     # the stand-ins live only inside a sample's read: the dataset and its metadata are lerobot's again
     assert not isinstance(ours.reader.hf_dataset, TableRows) and not isinstance(ours.meta.episodes, EpisodeRows)
+    assert not isinstance(ours.meta.tasks, TaskNames)
 
 
 def test_the_table_is_rebuilt_when_the_reader_gets_a_new_hf_dataset(build, tmp_path, monkeypatch):
