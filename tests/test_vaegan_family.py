@@ -565,3 +565,24 @@ def test_visual_loss_frames_feeds_g_and_d_the_windows_last_frames_and_the_motor_
         assert all(n % generator_rows == 0 for n in seen["discriminator"]) and seen["motor_steps"] == {3}
     with pytest.raises(ValueError, match="visual_loss_frames must be None or 1..sequence_length"):
         make_policy(policy_type if not learned else "tfa", sequence_length=3, visual_loss_frames=4)
+
+
+def test_a_window_whose_target_cannot_be_found_is_replaced_by_one_that_can():
+    """A DAgger rollout can lose the target from every frame of a window ("the stein" among three
+    cups, none detected): training takes another window of the batch instead of stopping."""
+    policy = make_policy("vaegan_mdn", sequence_length=2)
+    policy.train()
+    batch = training_batch(batch=2, steps=2)
+    batch["task"] = ["pick the red cup", "pick up the cup"]
+    batch[OBJECTS][1] = 0.0  # nothing detected in the second window: the catalog has three cups
+    kept = policy._resolvable_windows(batch)
+    for key, value in kept.items():
+        if isinstance(value, torch.Tensor):
+            assert torch.equal(value[1], batch[key][0]) and torch.equal(value[0], batch[key][0]), key
+    assert kept["task"] == ["pick the red cup", "pick the red cup"]
+    loss, _ = policy.forward(batch)
+    assert np.isfinite(loss.item())
+    batch["task"] = ["pick up the cup", "pick up the cup"]
+    batch[OBJECTS][0] = 0.0
+    with pytest.raises(ValueError, match="cannot find the target of task 'pick up the cup'"):
+        policy.forward(batch)

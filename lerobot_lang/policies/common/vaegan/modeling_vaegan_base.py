@@ -191,6 +191,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         if reduction != "mean":
             raise NotImplementedError(f"{self.name} has batch-level GAN losses: no per-sample loss for "
                                       "--sample_weighting (reduction='none')")
+        batch = self._resolvable_windows(batch)
         class_ids, task = self._task(batch)
         steps = self._sequence_length(batch)
         frame_task = task.repeat_interleave(steps, 0)
@@ -239,6 +240,27 @@ class VaeGanMdnFramework(PreTrainedPolicy):
             return codes, F.one_hot(codes, len(self.vocabulary)).float()
         class_ids = target_class_ids(self._sentences(batch), batch[OBS_OBJECTS].unflatten(-1, (-1, OBJECT_ROW_DIM)))
         return class_ids, task_one_hot(class_ids)
+
+    def _resolvable_windows(self, batch: dict) -> dict:
+        """The batch with each window whose target cannot be parsed from its own detections (hidden in
+        every frame, e.g. knocked off the table in a DAgger rollout, and the sentence ambiguous against
+        the catalog: "the stein" among three cups) replaced by a window of the batch that can; the
+        episode-level resolution inference uses is not in a training sample. Raises when none can."""
+        if self.vocabulary is not None:
+            return batch
+        sentences = self._sentences(batch)
+        objects = batch[OBS_OBJECTS].unflatten(-1, (-1, OBJECT_ROW_DIM))
+        ids = target_class_ids(sentences, objects, unresolved=0)
+        if bool((ids > 0).all()):
+            return batch
+        valid = torch.nonzero(ids > 0).flatten()
+        if len(valid) == 0:
+            target_class_ids(sentences[:1], objects[:1])  # raises with the first window's reason
+        source = torch.where(ids > 0, torch.arange(len(ids), device=ids.device), valid[0])
+        size = len(sentences)
+        return {key: (value[source] if isinstance(value, torch.Tensor) and value.ndim and value.shape[0] == size
+                      else [value[i] for i in source.tolist()] if isinstance(value, list) and len(value) == size
+                      else value) for key, value in batch.items()}
 
     def _inference_task(self, batch: dict) -> torch.Tensor:
         """One-hot of each env's target, resolved when its sentence changes and kept for the episode

@@ -56,13 +56,24 @@ def target_class_id(sentence: str, scene_ids: tuple[int, ...]) -> int:
                      f"{[o.class_id for o in scene]} or the catalog: {problem}")
 
 
-def target_class_ids(tasks: list[str], objects: torch.Tensor) -> torch.Tensor:
-    """(B,) class ids of each sentence's target; ``objects`` is (B, ..., 5) detection rows."""
+def target_class_ids(tasks: list[str], objects: torch.Tensor, unresolved: int | None = None) -> torch.Tensor:
+    """(B,) class ids of each sentence's target; ``objects`` is (B, ..., 5) detection rows. A sample
+    whose target cannot be found (:func:`target_class_id` raises) gets ``unresolved`` when it is
+    given, else the error is raised."""
     if len(tasks) != objects.shape[0]:
         raise ValueError(f"got {len(tasks)} task sentences for a batch of {objects.shape[0]}")
     ids = objects[..., 0].round().long().flatten(1).tolist()
-    return torch.tensor([target_class_id(t, tuple(row)) for t, row in zip(tasks, ids, strict=True)],
+    return torch.tensor([_class_id_or(t, tuple(row), unresolved) for t, row in zip(tasks, ids, strict=True)],
                         device=objects.device)
+
+
+def _class_id_or(sentence: str, scene_ids: tuple[int, ...], unresolved: int | None) -> int:
+    try:
+        return target_class_id(sentence, scene_ids)
+    except ValueError:
+        if unresolved is None:
+            raise
+        return unresolved
 
 
 def task_one_hot(class_ids: torch.Tensor) -> torch.Tensor:
