@@ -33,6 +33,7 @@ case $TYPE in
   *) echo "TYPE $TYPE: one of fcvn_language fcvn_attention vaegan_mdn tfa rvlnbert asor_ia asor_ea act" >&2; exit 2 ;;
 esac
 AUGMENT=none; [[ $TYPE == asor_* ]] && AUGMENT=asor
+SAVE_EVERY=200; [[ $TYPE == act ]] && SAVE_EVERY=25  # ACT takes ~2.4 s a step on one core: a save inside each box
 
 CONFIG=$(printf '%s\n' "${FLAGS[@]}" | grep -m1 '\.yaml$' || true)
 # DAgger's fine-tuning keeps the preset's batch
@@ -50,7 +51,7 @@ train() {  # arm, dataset, minutes
   [[ -f $OUT/train/$arm/checkpoints/last/pretrained_model/config.json ]] && return 0
   rm -rf "$OUT/train/$arm"
   timeout $((minutes * 60)) $BIN/lerobot-train "${FLAGS[@]}" --dataset.repo_id="local/$(basename "$data")" \
-    --dataset.root="$data" --dataset.video_backend=frame_cache --steps=1000000 --save_freq=200 --log_freq=50 \
+    --dataset.root="$data" --dataset.video_backend=frame_cache --steps=1000000 --save_freq=$SAVE_EVERY --log_freq=10 \
     --env_eval_freq=0 --seed=1000 --output_dir="$OUT/train/$arm" > "$OUT/logs/train_$arm.log" 2>&1 || true
 }
 score() {  # arm, checkpoint
@@ -69,7 +70,7 @@ BASE=$((MINUTES * 2 / 3)); START=$(date +%s)
 train c_base "$(trained_on "$DART")" "$BASE"
 # the rest of the budget, less ~1 min of rollouts per round, goes to the rounds' fine-tuning
 PER_MIN=$(( $(last_step c_base) / BASE )); LEFT=$(( (MINUTES - BASE) * 60 - ROUNDS * 60 ))
-STEPS=$(( PER_MIN * LEFT / 60 / ROUNDS )); (( STEPS >= 100 )) || STEPS=100
+STEPS=$(( PER_MIN * LEFT / 60 / ROUNDS )); (( STEPS >= 10 )) || STEPS=10  # a slow type (ACT) keeps to its budget
 echo "c: base $(last_step c_base) steps in $BASE min; DAgger $ROUNDS x $ROLLOUTS rollouts, $STEPS steps a round"
 $BIN/lerobot-lang dagger --policy "$OUT/train/c_base/checkpoints/last/pretrained_model" --root "$DART" \
   --out "$OUT/data/pick_dagger" --rounds "$ROUNDS" --episodes "$ROLLOUTS" --steps "$STEPS" --eval-episodes 0 --augment "$AUGMENT" \
