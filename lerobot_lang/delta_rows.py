@@ -11,7 +11,7 @@ With the ``frame_cache`` backend selected (the same opt-in as :mod:`lerobot_lang
 ``install`` calls :func:`install` with its name), it makes the reader take the keys that share a window
 from **one** row read (``hf_dataset.select_columns(keys)[rows]``, through lerobot's own torch
 transform: one read for FCVN's frame pair, one for an action chunk) and the video
-keys' timestamps from the ``timestamp`` column, read once per reader. The values are the ones lerobot's
+keys' timestamps from the ``timestamp`` column of the row table. The values are the ones lerobot's
 reads return (``tests/test_delta_rows.py``); every other backend keeps lerobot's reads unchanged.
 
 Both reads, the sample's own row (lerobot's ``get_item`` reads ``hf_dataset[idx]``) and its windows,
@@ -24,7 +24,13 @@ from __future__ import annotations
 
 import torch
 
-from lerobot_lang.row_table import TableRows, episodes_of, source_dataset, table_of, tasks_of
+from lerobot_lang.row_table import (
+    TableRows,
+    episodes_of,
+    source_dataset,
+    table_of,
+    tasks_of,
+)
 
 
 def _relative(reader, absolute: list[int]) -> list[int]:
@@ -63,12 +69,8 @@ def _columns(reader, keys: list[str]):
 
 
 def timestamps_of(reader, absolute: list[int]) -> list[float]:
-    """The ``timestamp`` values of ``absolute`` rows, from the column read once per reader."""
-    column = getattr(reader, "_lerobot_lang_timestamps", None)
-    if column is None or len(column) != len(source_dataset(reader)):
-        column = torch.tensor(source_dataset(reader).data.column("timestamp").to_numpy())
-        reader._lerobot_lang_timestamps = column
-    return column[_relative(reader, absolute)].tolist()
+    """The ``timestamp`` values of ``absolute`` rows, from the reader's row table."""
+    return table_of(reader).rows("timestamp", _relative(reader, absolute)).tolist()
 
 
 def install(backend: str) -> None:
