@@ -19,7 +19,12 @@ from lerobot.configs import RGBEncoderConfig
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
 from dataset_builders.sim import build_sim
-from dataset_builders.writer import MAX_EPISODE_FRAMES, default_video_codec, features_from_record, write_dataset
+from dataset_builders.writer import (
+    MAX_EPISODE_FRAMES,
+    default_video_codec,
+    features_from_record,
+    write_dataset,
+)
 from lerobot_lang.envs import ENV_FPS
 from lerobot_lang.envs.rollout import collect_episode
 

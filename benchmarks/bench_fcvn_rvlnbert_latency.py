@@ -20,8 +20,8 @@ import torch
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
-from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
 from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
+from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
 from lerobot_lang.policies.rvlnbert import RVLNBertConfig, RVLNBertPolicy
 
 CAMERA = "observation.images.top"

@@ -18,8 +18,13 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBJECTS_SHAPE, OBS_OBJECTS
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import LanguagePoliciesConfig
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesPolicy, mc_step_loop
+from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import (
+    LanguagePoliciesConfig,
+)
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import (
+    LanguagePoliciesPolicy,
+    mc_step_loop,
+)
 
 SCENE = torch.tensor([[21, 0.4, 0.1, 0.5, 0.2], [23, 0.4, 0.7, 0.5, 0.8], [2, 0.7, 0.4, 0.9, 0.6]] + [[0] * 5] * 3,
                      dtype=torch.float32)

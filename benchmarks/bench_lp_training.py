@@ -29,7 +29,10 @@ def make_policy(root: Path, max_length: int, lr: float, **overrides):
     from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
     from lerobot.utils.feature_utils import dataset_to_policy_features
 
-    from lerobot_lang.policies.languagepolicies import LanguagePoliciesConfig, LanguagePoliciesPolicy
+    from lerobot_lang.policies.languagepolicies import (
+        LanguagePoliciesConfig,
+        LanguagePoliciesPolicy,
+    )
     from lerobot_lang.sidecar import repo_id
 
     meta = LeRobotDatasetMetadata(repo_id(root), root=root)

@@ -16,7 +16,6 @@ import re
 from pathlib import Path
 
 import torch
-
 from fcvn_val_loss import held_out_losses
 
 LOSS = re.compile(r"ot_train\.py:\d+ step:\S+ .*?\bmse_loss:([0-9.eE+-]+)")

@@ -15,7 +15,6 @@ import json
 
 import numpy as np
 import torch
-
 from fcvn_val_loss import load_checkpoint
 
 

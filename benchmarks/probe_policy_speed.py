@@ -29,7 +29,11 @@ def main() -> None:
     torch.set_num_threads(1)
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
-    from lerobot.policies.factory import make_policy, make_policy_config, make_pre_post_processors
+    from lerobot.policies.factory import (
+        make_policy,
+        make_policy_config,
+        make_pre_post_processors,
+    )
     from lerobot.utils.collate import lerobot_collate_fn
 
     import lerobot_policy_lang  # noqa: F401

@@ -4,8 +4,10 @@ import sys
 import time
 
 import torch
+
 sys.path.insert(0, "benchmarks")
 from bench_lp_training import make_policy
+
 torch.set_num_threads(1)
 policy, meta = make_policy(__import__("pathlib").Path(sys.argv[1] if len(sys.argv) > 1 else "data/pp60"), 160, 1e-3)
 policy.train()

@@ -62,9 +62,18 @@ import numpy as np
 from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
 from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
-from lerobot_lang.language.catalog import CATALOG_VERSION, ObjectSpec, object_from_class_id
+from lerobot_lang.language.catalog import (
+    CATALOG_VERSION,
+    ObjectSpec,
+    object_from_class_id,
+)
 from lerobot_lang.language.sentences import TaskSpec
-from lerobot_lang.policies.common.constants import N_DETECTIONS, OBJECTS_SHAPE, OBS_OBJECTS, object_feature_names
+from lerobot_lang.policies.common.constants import (
+    N_DETECTIONS,
+    OBJECTS_SHAPE,
+    OBS_OBJECTS,
+    object_feature_names,
+)
 
 DEFAULT_FPS = 20
 STATE_COLUMNS = [0, 1, 2, 3, 4, 5, 30]  # six joint positions + gripper position (facts §1.6)

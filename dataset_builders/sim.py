@@ -205,7 +205,9 @@ def sim_command(
 
 
 def _scripted_expert() -> EpisodeSource:
-    from lerobot_lang.envs.rollout import collect_episode  # lerobot_lang/__init__ defaulted MUJOCO_GL=egl
+    from lerobot_lang.envs.rollout import (
+        collect_episode,  # lerobot_lang/__init__ defaulted MUJOCO_GL=egl
+    )
 
     return collect_episode
 

@@ -31,7 +31,13 @@ import numpy as np
 
 from lerobot_lang.envs.reward_shaping import tcp_path_of
 from lerobot_lang.errors import SubprocessFailed, last_error_line
-from lerobot_lang.metrics import LP_PAPER, METRICS, attention_accuracy, from_env_infos, lp_table
+from lerobot_lang.metrics import (
+    LP_PAPER,
+    METRICS,
+    attention_accuracy,
+    from_env_infos,
+    lp_table,
+)
 from lerobot_lang.tasks import bench_protocol, env_args
 
 # LP's generalisation numbers (facts §1.9): Seq on new users' sentences, task completion under lighting.

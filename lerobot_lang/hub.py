@@ -188,7 +188,9 @@ def _episode_language_rows(root: Path) -> dict[int, tuple[list[dict], list[dict]
 
 def _template(sentence: str) -> str:
     """``sentence`` with its content words (verbs, colours, sizes, shapes, nouns, amounts) as ``{category}``."""
-    from lerobot_lang.language.parser import _segment  # the parser's own segmentation into known phrases
+    from lerobot_lang.language.parser import (
+        _segment,  # the parser's own segmentation into known phrases
+    )
 
     items, unknown = _segment(sentence)
     return " ".join(base if category == "filler" else f"{{{category}}}" for category, base in items) + (

@@ -7,15 +7,15 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import run_cli
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from PIL import Image
 
-from conftest import run_cli
 from dataset_builders.sim import build_sim
-from lerobot_lang.sidecar import read_episode_entries
 from lerobot_lang.augment.asor import read_asor_info
 from lerobot_lang.augment.sim_render import object_spec_of, sprite_labels
 from lerobot_lang.augment.sprites import ASOR_OBJECT_MAP
+from lerobot_lang.sidecar import read_episode_entries
 
 ASOR_GRID = Path("/work/shared/fixtures/asor_objects_grid")
 STREAM_KEYS = ("da", "e", "ea", "eac")
@@ -204,7 +204,12 @@ def test_composite_matches_a_pil_paste_and_is_deterministic():
     frame: the same pixels (the brief allows 2 grey levels; the blend is PIL's own rounding), identical
     on a rerun; 11 frames cover a partial chunk, cell 16 with jitter a sprite cut by the frame's edge."""
     from lerobot_lang.augment.asor import draw_episode
-    from lerobot_lang.augment.compositing import Placement, composite, prepare_pastes, transformed_sprite
+    from lerobot_lang.augment.compositing import (
+        Placement,
+        composite,
+        prepare_pastes,
+        transformed_sprite,
+    )
     from lerobot_lang.augment.sprites import load_sprite_folder
 
     frame_hw = (64, 64)

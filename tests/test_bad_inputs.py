@@ -12,9 +12,8 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from test_build_asor import make_asor_tree
-
 from conftest import run_cli
+from test_build_asor import make_asor_tree
 
 SAMPLE = Path("/work/shared/fixtures/languagepolicies_sample")
 PICK = "0grm2RA9ZnK_1.json"

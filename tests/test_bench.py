@@ -7,7 +7,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lerobot_lang.bench import markdown_table, path_fidelity, score_records, write_reports
+from lerobot_lang.bench import (
+    markdown_table,
+    path_fidelity,
+    score_records,
+    write_reports,
+)
 from lerobot_lang.envs import LangTabletopEnv
 from lerobot_lang.envs.expert import ExpertController
 
@@ -62,9 +67,9 @@ def test_bench_rejects_bad_input(tmp_path):
 
 def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
     from rerun.experimental import RrdReader
+    from test_viz_policy import save_untrained_lp
 
     from dataset_builders.sim import build_sim
-    from test_viz_policy import save_untrained_lp
 
     build_sim("pick", 1, 0, tmp_path / "ds", camera_size=(32, 32))
     save_untrained_lp(tmp_path / "ds", tmp_path / "ckpt")

@@ -9,12 +9,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from conftest import run_cli
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from conftest import run_cli
 from dataset_builders.asor import STATE_ORDER, match_images
-from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
+from lerobot_lang.sidecar import read_build, read_episode_entries
 
 BIN = Path(sys.executable).parent
 IMAGE_HW = (32, 48)  # AV1 needs >= 32 px of height

@@ -12,12 +12,12 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
+from conftest import run_cli
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from conftest import run_cli
 from dataset_builders.languagepolicies import STATE_COLUMNS
-from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.cli import main
+from lerobot_lang.sidecar import read_build, read_episode_entries
 
 SAMPLE = Path("/work/shared/fixtures/languagepolicies_sample")
 PAIR = ("0grm2RA9ZnK_1.json", "0grm2RA9ZnK_2.json")

@@ -10,8 +10,8 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 import pytest
-
 from conftest import run_cli
+
 from lerobot_lang.check import check_dataset
 from lerobot_lang.cli import main
 from lerobot_lang.language.catalog import CATALOG_VERSION
@@ -278,7 +278,12 @@ def test_unknown_check_is_a_usage_error(checks, dataset, capsys):
 
 
 def test_errors_are_lerobot_lang_errors(dataset, tmp_path):
-    from lerobot_lang.check import CheckInputError, CheckReport, DatasetCheckFailed, Finding
+    from lerobot_lang.check import (
+        CheckInputError,
+        CheckReport,
+        DatasetCheckFailed,
+        Finding,
+    )
     from lerobot_lang.errors import EXIT_FAILED, Failure, InputError
 
     with pytest.raises(InputError):

@@ -11,7 +11,12 @@ import pytest
 from conftest import fake_episode, run_cli, slow_fake_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from dataset_builders.sim import ATTEMPTS_PER_EPISODE, ExpertGaveUp, build_sim, expert_seed
+from dataset_builders.sim import (
+    ATTEMPTS_PER_EPISODE,
+    ExpertGaveUp,
+    build_sim,
+    expert_seed,
+)
 from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang.tasks import Protocol
 

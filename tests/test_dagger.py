@@ -14,7 +14,12 @@ import torch
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from safetensors.torch import load_file
 
-from dataset_builders.dagger import DaggerConfig, DaggerInputError, _training_data, run_dagger
+from dataset_builders.dagger import (
+    DaggerConfig,
+    DaggerInputError,
+    _training_data,
+    run_dagger,
+)
 from dataset_builders.sim import build_sim
 from lerobot_lang.augment.asor import STREAMS, TARGET_FEATURE, stream_feature
 from lerobot_lang.envs.episode import ACTOR_EXPERT, ACTOR_FEATURE, ACTOR_POLICY

@@ -18,7 +18,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from lerobot.datasets.dataset_tools import delete_episodes, merge_datasets, remove_feature, split_dataset
+from lerobot.datasets.dataset_tools import (
+    delete_episodes,
+    merge_datasets,
+    remove_feature,
+    split_dataset,
+)
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 from lerobot.utils.feature_utils import dataset_to_policy_features
 

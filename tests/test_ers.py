@@ -10,7 +10,12 @@ import fractions
 import numpy as np
 import pytest
 
-from lerobot_lang.ers.cdgt import ErsConfig, compute_grasp_table, ers_from_cdgt, scene_cdgt
+from lerobot_lang.ers.cdgt import (
+    ErsConfig,
+    compute_grasp_table,
+    ers_from_cdgt,
+    scene_cdgt,
+)
 from lerobot_lang.ers.evaluate import (
     average_relevant_error,
     chosen_position,
@@ -19,7 +24,13 @@ from lerobot_lang.ers.evaluate import (
     table_by_obstacle_count,
 )
 from lerobot_lang.ers.features import FEATURES, scene_features
-from lerobot_lang.ers.scene import ErsScene, Obstacle, grid_points, point_to_polygon_distance, sample_scene
+from lerobot_lang.ers.scene import (
+    ErsScene,
+    Obstacle,
+    grid_points,
+    point_to_polygon_distance,
+    sample_scene,
+)
 
 TINY = ErsConfig(grid_n=3, grid_half=0.5, n_azimuth=4, plan_time=0.05, scene_plan_time=0.05)
 
@@ -144,7 +155,12 @@ def generation(tmp_path_factory, table):
 
 
 def test_generation_resumes_only_missing_scenes(generation):
-    from lerobot_lang.ers.dataset import GenerationMismatch, generate, label_path, load_labels
+    from lerobot_lang.ers.dataset import (
+        GenerationMismatch,
+        generate,
+        label_path,
+        load_labels,
+    )
 
     before = {lab.index: lab.cdgt for lab in load_labels(generation / "gen")}
     label_path(generation / "gen", 1).unlink()

@@ -15,9 +15,15 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from dataset_builders.sim import build_sim
 from lerobot_lang.policies.common.constants import OBS_OBJECTS
-from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel, LPNetworkConfig
+from lerobot_lang.policies.common.lp_network import (
+    LanguagePoliciesModel,
+    LPNetworkConfig,
+)
 from lerobot_lang.policies.fcvn import FCVNConfig, FCVNPolicy
-from lerobot_lang.policies.languagepolicies import LanguagePoliciesConfig, LanguagePoliciesPolicy
+from lerobot_lang.policies.languagepolicies import (
+    LanguagePoliciesConfig,
+    LanguagePoliciesPolicy,
+)
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

@@ -16,15 +16,15 @@ import tempfile
 from pathlib import Path
 
 import pytest
+from conftest import run_cli
 from huggingface_hub import HfApi
 from huggingface_hub.utils._paths import DEFAULT_IGNORE_PATTERNS
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from conftest import run_cli
-from lerobot_lang.sidecar import read_build, read_episode_entries
 from lerobot_lang import hub
 from lerobot_lang.cli import main
 from lerobot_lang.language.parser import tokenize
+from lerobot_lang.sidecar import read_build, read_episode_entries
 
 LEROBOT_LANG = Path(sys.executable).parent / "lerobot-lang"
 SECRET = "hf_not_a_real_token_0123456789"

@@ -13,12 +13,17 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from dataset_builders.sim import build_sim
-from lerobot_lang.tasks import Protocol
 from lerobot_lang.policies.common.constants import OBS_OBJECTS
 from lerobot_lang.policies.common.lp_network import gaussian_basis, hard_sigmoid
 from lerobot_lang.policies.common.processor_minmax import lp_minmax_stats
-from lerobot_lang.policies.languagepolicies import LanguagePoliciesConfig, LanguagePoliciesPolicy
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import mc_step_loop
+from lerobot_lang.policies.languagepolicies import (
+    LanguagePoliciesConfig,
+    LanguagePoliciesPolicy,
+)
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import (
+    mc_step_loop,
+)
+from lerobot_lang.tasks import Protocol
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

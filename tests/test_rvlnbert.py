@@ -13,10 +13,10 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from dataset_builders.sim import build_sim
+from lerobot_lang.cli import main
 from lerobot_lang.policies.common.constants import OBS_OBJECTS
 from lerobot_lang.policies.rvlnbert import RVLNBertConfig, RVLNBertPolicy
 from lerobot_lang.policies.rvlnbert.modeling_rvlnbert import MASKED, box_encoding
-from lerobot_lang.cli import main
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent

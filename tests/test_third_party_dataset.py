@@ -25,7 +25,11 @@ import torch
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.cli import main as lerobot_lang
-from lerobot_lang.policies.common.features import missing_detections_message, pick_camera, same_joint_names
+from lerobot_lang.policies.common.features import (
+    missing_detections_message,
+    pick_camera,
+    same_joint_names,
+)
 from lerobot_lang.policies.common.processor_minmax import lp_minmax_stats
 
 REPO = Path(__file__).resolve().parents[1]

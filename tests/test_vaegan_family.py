@@ -19,7 +19,12 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 from lerobot_lang.policies.asor_ea import AsorEAConfig, AsorEAPolicy
 from lerobot_lang.policies.asor_ia import AsorIAConfig, AsorIAPolicy
 from lerobot_lang.policies.common.vaegan.losses import class_loss, mdn_mode, mdn_nll
-from lerobot_lang.policies.common.vaegan.networks import MotorMDN, TaskAttention, apply_attention, threshold_attention
+from lerobot_lang.policies.common.vaegan.networks import (
+    MotorMDN,
+    TaskAttention,
+    apply_attention,
+    threshold_attention,
+)
 from lerobot_lang.policies.common.vaegan.task_codes import (
     N_CLASSES,
     N_COLOURS,

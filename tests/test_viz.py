@@ -12,10 +12,15 @@ import pytest
 from conftest import fake_episode
 
 from dataset_builders.sim import build_sim
-from lerobot_lang.sidecar import read_episode_entries
 from lerobot_lang.cli import main
+from lerobot_lang.sidecar import read_episode_entries
 from lerobot_lang.tasks import Protocol
-from lerobot_lang.viz.rerun_episode import VizInputError, WithoutLanguage, check_episode, record_episode
+from lerobot_lang.viz.rerun_episode import (
+    VizInputError,
+    WithoutLanguage,
+    check_episode,
+    record_episode,
+)
 
 RERUN = Path(sys.executable).parent / "rerun"
 FRAME_ENTITIES = ["/observation.images.top", "/action", "/state", "/observation.images.top/detections"]

@@ -5,13 +5,17 @@ import sys
 from pathlib import Path
 
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
-from lerobot.utils.feature_utils import dataset_to_policy_features
 from lerobot.policies.factory import make_pre_post_processors
+from lerobot.utils.feature_utils import dataset_to_policy_features
 from rerun.experimental import RrdReader
 
 from dataset_builders.sim import build_sim
-from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import LanguagePoliciesConfig
-from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import LanguagePoliciesPolicy
+from lerobot_lang.policies.languagepolicies.configuration_languagepolicies import (
+    LanguagePoliciesConfig,
+)
+from lerobot_lang.policies.languagepolicies.modeling_languagepolicies import (
+    LanguagePoliciesPolicy,
+)
 
 BIN = Path(sys.executable).parent
 

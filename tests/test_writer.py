@@ -13,8 +13,18 @@ from conftest import fake_records
 from lerobot.datasets.language_render import active_at
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-from dataset_builders.writer import OBJECT_FIELDS, STATE_NAMES, write_dataset, write_sharded
-from lerobot_lang.sidecar import EPISODE_UID_FEATURE, FORMAT_VERSION, read_build, read_episode_entries
+from dataset_builders.writer import (
+    OBJECT_FIELDS,
+    STATE_NAMES,
+    write_dataset,
+    write_sharded,
+)
+from lerobot_lang.sidecar import (
+    EPISODE_UID_FEATURE,
+    FORMAT_VERSION,
+    read_build,
+    read_episode_entries,
+)
 
 FPS = 20
 REPO_ID = "local/x"

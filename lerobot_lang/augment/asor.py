@@ -40,7 +40,12 @@ import pyarrow.parquet as pq
 from tqdm import tqdm
 
 from lerobot_lang import sidecar
-from lerobot_lang.augment.compositing import Placement, composite, draw_placements, prepare_pastes
+from lerobot_lang.augment.compositing import (
+    Placement,
+    composite,
+    draw_placements,
+    prepare_pastes,
+)
 from lerobot_lang.augment.sprites import SpriteError, SpriteLibrary, load_sprite_folder
 from lerobot_lang.errors import InputError
 from lerobot_lang.publish import prepare_output, publish, workspace_for
@@ -337,7 +342,11 @@ def episode_streams(demo: np.ndarray, empty: np.ndarray, library: SpriteLibrary,
 
 def _write_streams(dataset, camera, frame_hw, library, empty, sim_entries, seed, workspace: Path):
     """Composite every episode into memory-mapped arrays (one per stream); return the draws and stats."""
-    from lerobot.datasets.compute_stats import DEFAULT_QUANTILES, get_feature_stats, sample_indices
+    from lerobot.datasets.compute_stats import (
+        DEFAULT_QUANTILES,
+        get_feature_stats,
+        sample_indices,
+    )
 
     total = dataset.meta.total_frames
     arrays = {s: np.lib.format.open_memmap(workspace / f"{s}.npy", mode="w+", dtype=np.uint8, shape=(total, *frame_hw, 3))

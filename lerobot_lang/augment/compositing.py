@@ -24,7 +24,12 @@ from dataclasses import asdict, dataclass
 import cv2
 import numpy as np
 
-from lerobot_lang.augment.sprites import GRID_SIDE, NUM_CELLS, SpriteLibrary, transform_premultiplied
+from lerobot_lang.augment.sprites import (
+    GRID_SIDE,
+    NUM_CELLS,
+    SpriteLibrary,
+    transform_premultiplied,
+)
 
 REFERENCE_FRAME = 128  # ASOR's jitter is in pixels of a 128x128 frame
 JITTER_RANGE = (-4, 4)  # U{-4..3}: numpy's integers(low, high) excludes high

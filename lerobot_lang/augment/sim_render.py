@@ -28,7 +28,13 @@ from lerobot_lang.augment.sprites import (
 )
 from lerobot_lang.envs import scene as sc
 from lerobot_lang.envs.sim import TabletopSim
-from lerobot_lang.language.catalog import CLUTTER_COLORS, CLUTTER_KINDS, ObjectSpec, all_bowls, all_cups
+from lerobot_lang.language.catalog import (
+    CLUTTER_COLORS,
+    CLUTTER_KINDS,
+    ObjectSpec,
+    all_bowls,
+    all_cups,
+)
 
 SIM_SOURCE = "sim"
 SUPERSAMPLE_SIDE = 64  # sprites of smaller frames are rendered at least this large, then downscaled

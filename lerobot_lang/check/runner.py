@@ -7,7 +7,14 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from lerobot_lang import sidecar
-from lerobot_lang.check.report import CHECKS, NOTE, CheckInputError, CheckReport, Collector, DatasetCheckFailed
+from lerobot_lang.check.report import (
+    CHECKS,
+    NOTE,
+    CheckInputError,
+    CheckReport,
+    Collector,
+    DatasetCheckFailed,
+)
 
 
 def select_checks(checks: Iterable[str] | None) -> list[str]:

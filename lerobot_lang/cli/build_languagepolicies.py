@@ -5,7 +5,11 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from dataset_builders.languagepolicies import DEFAULT_FPS, NORMALIZATION_FILE, build_languagepolicies
+from dataset_builders.languagepolicies import (
+    DEFAULT_FPS,
+    NORMALIZATION_FILE,
+    build_languagepolicies,
+)
 from lerobot_lang.sidecar import EPISODE_FILES_DIR
 
 MAX_WARNINGS_SHOWN = 20

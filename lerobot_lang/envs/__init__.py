@@ -7,7 +7,13 @@ shim ``lerobot_policy_lang``; lerobot then imports this package (the config's ``
 import gymnasium as gym
 
 from lerobot_lang.envs.tabletop import ENV_FPS, LangTabletopEnv
-from lerobot_lang.tasks import GYM_ID, MAX_EPISODE_STEPS, TASKS, Protocol, parse_protocols
+from lerobot_lang.tasks import (
+    GYM_ID,
+    MAX_EPISODE_STEPS,
+    TASKS,
+    Protocol,
+    parse_protocols,
+)
 
 if GYM_ID not in gym.registry:
     gym.register(id=GYM_ID, entry_point="lerobot_lang.envs.tabletop:LangTabletopEnv")

@@ -6,11 +6,22 @@ from collections.abc import Callable
 
 import numpy as np
 
-from lerobot_lang.envs.episode import (ACTOR_EXPERT, ACTOR_FEATURE, ACTOR_POLICY, EpisodeRecord, Interjection,
-                                       Subtask, to_jsonable)
+from lerobot_lang.envs.episode import (
+    ACTOR_EXPERT,
+    ACTOR_FEATURE,
+    ACTOR_POLICY,
+    EpisodeRecord,
+    Interjection,
+    Subtask,
+    to_jsonable,
+)
 from lerobot_lang.envs.expert import ExpertController, IKFailure
 from lerobot_lang.envs.tabletop import LangTabletopEnv
-from lerobot_lang.language import generate_paraphrases, generate_sentence, subtask_sentences
+from lerobot_lang.language import (
+    generate_paraphrases,
+    generate_sentence,
+    subtask_sentences,
+)
 from lerobot_lang.tasks import MAX_EPISODE_STEPS, Protocol
 
 N_PARAPHRASES = 5

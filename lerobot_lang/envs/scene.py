@@ -12,7 +12,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lerobot_lang.language.catalog import CLUTTER_COLORS, CLUTTER_KINDS, RGBA, ObjectSpec, sample_lp_objects
+from lerobot_lang.language.catalog import (
+    CLUTTER_COLORS,
+    CLUTTER_KINDS,
+    RGBA,
+    ObjectSpec,
+    sample_lp_objects,
+)
 
 ARM_JOINTS = ("shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3")
 TIMESTEP = 0.005  # s; 10 physics steps per 20 Hz control step

@@ -17,8 +17,19 @@ from gymnasium import spaces
 
 from lerobot_lang.envs import scene as sc
 from lerobot_lang.envs.recording import EpisodeRecorder
-from lerobot_lang.envs.sim import GRASP_CLOSURE, JOINT_LIMITS, N_DETECTIONS, PhysicsUnstable, TabletopSim
-from lerobot_lang.language import generate_sentence, interjection_sentence, make_spec, subtask_sentences
+from lerobot_lang.envs.sim import (
+    GRASP_CLOSURE,
+    JOINT_LIMITS,
+    N_DETECTIONS,
+    PhysicsUnstable,
+    TabletopSim,
+)
+from lerobot_lang.language import (
+    generate_sentence,
+    interjection_sentence,
+    make_spec,
+    subtask_sentences,
+)
 from lerobot_lang.tasks import CONTROL_HZ, TASKS, Protocol
 
 ENV_FPS = CONTROL_HZ

@@ -27,7 +27,14 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from lerobot_lang.ers.scene import GRID_HALF, GRID_N, ErsScene, build_model, grid_points, point_to_polygon_distance
+from lerobot_lang.ers.scene import (
+    GRID_HALF,
+    GRID_N,
+    ErsScene,
+    build_model,
+    grid_points,
+    point_to_polygon_distance,
+)
 
 GRASP_HEIGHT = 0.06  # m, TCP height at the grasp (as the project's expert)
 PREGRASP_BACKOFF = 0.10  # m behind the grasp along the approach axis
@@ -212,6 +219,7 @@ class GraspIK:
 
     def __init__(self, model, iters: int):
         import mink
+
         from lerobot_lang.envs.expert import HOME_SEED, TOP_DOWN_AZIMUTH, TOP_DOWN_SEED
 
         self.mink, self.iters = mink, iters

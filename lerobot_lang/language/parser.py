@@ -13,7 +13,14 @@ import re
 from dataclasses import dataclass
 
 from .catalog import BOWL_COLORS, SHAPES, SIZES, ObjectSpec
-from .vocab import AMOUNTS, HELDOUT_WORDS, INTERJECTION_MARKERS, INTERJECTION_TEMPLATES, TEMPLATES, TRAIN_SYNONYMS
+from .vocab import (
+    AMOUNTS,
+    HELDOUT_WORDS,
+    INTERJECTION_MARKERS,
+    INTERJECTION_TEMPLATES,
+    TEMPLATES,
+    TRAIN_SYNONYMS,
+)
 
 _CATEGORY = {
     **{c: "color" for c in BOWL_COLORS},

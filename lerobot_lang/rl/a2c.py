@@ -124,13 +124,19 @@ class A2CTrainer:
     def __init__(self, args: A2CConfig):
         import torch
         from lerobot.datasets.factory import resolve_delta_timestamps
-        from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
+        from lerobot.datasets.lerobot_dataset import (
+            LeRobotDataset,
+            LeRobotDatasetMetadata,
+        )
         from lerobot.policies import make_pre_post_processors
         from lerobot.utils.collate import lerobot_collate_fn
         from torch import nn
 
         from lerobot_lang.envs import LangTabletopEnv
-        from lerobot_lang.envs.reward_shaping import ShapedRewardWrapper, expert_tcp_path
+        from lerobot_lang.envs.reward_shaping import (
+            ShapedRewardWrapper,
+            expert_tcp_path,
+        )
         from lerobot_lang.policies.rvlnbert import RVLNBertPolicy
 
         self.args = args

@@ -34,10 +34,14 @@ import numpy as np
 from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import RGBA, object_from_class_id
-from lerobot_lang.policies.common.constants import N_CLASS_IDS as NUM_CLASSES  # 0 = none, 1..20 bowls, 21..23 cups
+from lerobot_lang.policies.common.constants import (
+    N_CLASS_IDS as NUM_CLASSES,  # 0 = none, 1..20 bowls, 21..23 cups
+)
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM
 from lerobot_lang.policies.common.constants import OBS_OBJECTS as OBJECTS_KEY
-from lerobot_lang.policies.common.constants import TOP_CAMERA as DETECTION_CAMERA  # the oracle detector's camera
+from lerobot_lang.policies.common.constants import (
+    TOP_CAMERA as DETECTION_CAMERA,  # the oracle detector's camera
+)
 
 
 class VizInputError(InputError):

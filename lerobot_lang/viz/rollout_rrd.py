@@ -16,7 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_lang.tasks import CONTROL_HZ as ENV_FPS
-from lerobot_lang.viz.rerun_episode import _log_detections, _log_language, _log_series, _set_frame
+from lerobot_lang.viz.rerun_episode import (
+    _log_detections,
+    _log_language,
+    _log_series,
+    _set_frame,
+)
 
 CAMERA = "observation.images.top"
 JOINT_NAMES = ["shoulder_pan", "shoulder_lift", "elbow", "wrist_1", "wrist_2", "wrist_3", "gripper"]

@@ -23,7 +23,9 @@ from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
 
-from lerobot_lang.policies.common.vaegan.configuration_vaegan_base import VaeGanMdnBaseConfig
+from lerobot_lang.policies.common.vaegan.configuration_vaegan_base import (
+    VaeGanMdnBaseConfig,
+)
 
 ASOR_EA_STREAMS = ("_asor_da", "_asor_e", "_asor_ea", "_asor_eac")
 

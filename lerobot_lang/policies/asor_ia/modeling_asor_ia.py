@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import VaeGanMdnFramework, VisualPass, sample_and_prior
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
+    VaeGanMdnFramework,
+    VisualPass,
+    sample_and_prior,
+)
 
 from .configuration_asor_ia import AsorIAConfig
 

@@ -40,8 +40,13 @@ from torch import Tensor
 from lerobot_lang.language import ObjectSpec, parse_command
 from lerobot_lang.language.catalog import catalog_problem
 from lerobot_lang.language.sentences import generate_paraphrases, make_spec
-from lerobot_lang.sidecar import (EPISODE_UID_FEATURE, EPISODES_FILE, episodes_path, read_build,
-                                  read_episode_entries_or_none)
+from lerobot_lang.sidecar import (
+    EPISODE_UID_FEATURE,
+    EPISODES_FILE,
+    episodes_path,
+    read_build,
+    read_episode_entries_or_none,
+)
 
 from .constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
 from .processor_minmax import lp_minmax_stats

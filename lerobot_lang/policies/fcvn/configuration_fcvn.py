@@ -14,7 +14,11 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
+from lerobot_lang.policies.common.constants import (
+    OBJECT_ROW_DIM,
+    OBS_OBJECTS,
+    objects_shape_problem,
+)
 from lerobot_lang.policies.common.features import (
     ActionChunkFields,
     ResidualActionFields,

@@ -19,19 +19,27 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F  # noqa: N812
-from torch import Tensor, nn
-from torchvision.models import resnet18
-
 from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
+from torchvision.models import resnet18
 
 from lerobot_lang.policies.common.chunks import ChunkExecutor
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
 from lerobot_lang.policies.common.episodes import EpisodeCache, first_frame_cache
 from lerobot_lang.policies.common.features import resolve_shared_range
-from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel, LPNetworkConfig
-from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
+from lerobot_lang.policies.common.lp_network import (
+    LanguagePoliciesModel,
+    LPNetworkConfig,
+)
+from lerobot_lang.policies.common.text_encoding import (
+    PAD_ID,
+    FrozenEmbedding,
+    MiniLMVocabulary,
+    batch_tasks,
+    token_ids,
+)
 
 from .configuration_fcvn import FCVNConfig
 

@@ -12,10 +12,17 @@ from lerobot.configs import NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
-from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS, objects_shape_problem
-from lerobot_lang.policies.common.features import missing_detections_message, resolve_shared_range
-from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
+from lerobot_lang.policies.common.constants import (
+    OBJECT_ROW_DIM,
+    OBS_OBJECTS,
+    objects_shape_problem,
+)
+from lerobot_lang.policies.common.features import (
+    missing_detections_message,
+    resolve_shared_range,
+)
 from lerobot_lang.policies.common.lp_network import check_object_encoding
+from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 from lerobot_lang.policies.common.text_encoding import check_text_encoder
 
 TRAJECTORY_SAMPLING = ("frames", "uniform")

@@ -17,13 +17,16 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F  # noqa: N812
-from torch import Tensor
-
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import OBS_STATE
+from torch import Tensor
 
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM, OBS_OBJECTS
-from lerobot_lang.policies.common.episodes import EpisodeCache, EpisodeDraw, episode_cache
+from lerobot_lang.policies.common.episodes import (
+    EpisodeCache,
+    EpisodeDraw,
+    episode_cache,
+)
 from lerobot_lang.policies.common.features import resolve_shared_range
 from lerobot_lang.policies.common.lp_network import LanguagePoliciesModel
 from lerobot_lang.policies.common.text_encoding import batch_tasks

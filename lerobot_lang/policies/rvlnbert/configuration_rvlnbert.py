@@ -15,8 +15,13 @@ from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
-from lerobot_lang.policies.common.features import (ActionChunkFields, ResidualActionFields, check_inference_memory,
-                                                   pick_camera, resolve_shared_range)
+from lerobot_lang.policies.common.features import (
+    ActionChunkFields,
+    ResidualActionFields,
+    check_inference_memory,
+    pick_camera,
+    resolve_shared_range,
+)
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 

@@ -31,16 +31,25 @@ from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F  # noqa: N812
-from torch import Tensor, nn
-
 from lerobot.policies.pretrained import PreTrainedPolicy
 from lerobot.utils.constants import ACTION, OBS_STATE
+from torch import Tensor, nn
 
 from lerobot_lang.policies.common.chunks import ChunkExecutor
-from lerobot_lang.policies.common.constants import N_CLASS_IDS, OBJECT_ROW_DIM, OBS_OBJECTS
+from lerobot_lang.policies.common.constants import (
+    N_CLASS_IDS,
+    OBJECT_ROW_DIM,
+    OBS_OBJECTS,
+)
 from lerobot_lang.policies.common.episodes import first_frame_cache
 from lerobot_lang.policies.common.features import resolve_shared_range
-from lerobot_lang.policies.common.text_encoding import PAD_ID, FrozenEmbedding, MiniLMVocabulary, batch_tasks, token_ids
+from lerobot_lang.policies.common.text_encoding import (
+    PAD_ID,
+    FrozenEmbedding,
+    MiniLMVocabulary,
+    batch_tasks,
+    token_ids,
+)
 
 from .configuration_rvlnbert import RVLNBertConfig
 

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 from lerobot.configs import PreTrainedConfig
 
-from lerobot_lang.policies.common.vaegan.configuration_vaegan_base import VaeGanMdnBaseConfig
+from lerobot_lang.policies.common.vaegan.configuration_vaegan_base import (
+    VaeGanMdnBaseConfig,
+)
 
 
 @PreTrainedConfig.register_subclass("vaegan_mdn")

@@ -5,7 +5,11 @@ Training and the two-optimiser scheme: :mod:`lerobot_lang.policies.common.vaegan
 
 from __future__ import annotations
 
-from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import VaeGanMdnFramework, VisualPass, sample_and_prior
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
+    VaeGanMdnFramework,
+    VisualPass,
+    sample_and_prior,
+)
 
 from .configuration_vaegan_mdn import VaeGanMdnConfig
 

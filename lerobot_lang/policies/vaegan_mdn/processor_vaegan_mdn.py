@@ -4,7 +4,10 @@ from __future__ import annotations
 
 from typing import Any
 
-from lerobot_lang.policies.common.processor_minmax import Pipelines, make_minmax_pre_post_processors
+from lerobot_lang.policies.common.processor_minmax import (
+    Pipelines,
+    make_minmax_pre_post_processors,
+)
 
 from .configuration_vaegan_mdn import VaeGanMdnConfig
 

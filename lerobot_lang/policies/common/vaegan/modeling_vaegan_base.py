@@ -54,7 +54,15 @@ from lerobot_lang.policies.common.features import ASOR_TARGET
 from lerobot_lang.sidecar import asor_path, read_asor
 
 from .configuration_vaegan_base import VaeGanMdnBaseConfig
-from .losses import class_loss, fake_labels, frozen, kl_to_standard_normal, mdn_mode, mdn_nll, sample_latent
+from .losses import (
+    class_loss,
+    fake_labels,
+    frozen,
+    kl_to_standard_normal,
+    mdn_mode,
+    mdn_nll,
+    sample_latent,
+)
 from .networks import ConvEncoder, Discriminator, Generator, MotorMDN, TaskAttention
 from .task_codes import TaskVocabulary, object_labels, target_class_ids, task_one_hot
 

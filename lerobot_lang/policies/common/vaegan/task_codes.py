@@ -27,7 +27,14 @@ from functools import lru_cache
 
 import torch
 
-from lerobot_lang.language.catalog import BOWL_COLORS, SHAPES, SIZES, all_bowls, all_cups, object_from_class_id
+from lerobot_lang.language.catalog import (
+    BOWL_COLORS,
+    SHAPES,
+    SIZES,
+    all_bowls,
+    all_cups,
+    object_from_class_id,
+)
 from lerobot_lang.language.parser import parse_command
 
 N_CLASSES = 23
