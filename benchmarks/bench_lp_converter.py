@@ -50,6 +50,7 @@ def main() -> None:
     parser.add_argument("--workers", type=int, nargs="+", default=[1, 2], help="worker counts to time")
     args = parser.parse_args()
     from dataset_builders.languagepolicies import build_languagepolicies
+    from dataset_builders.scaleout import ScaleOut
 
     work = Path(tempfile.mkdtemp(prefix="bench_lp_"))
     try:
@@ -60,7 +61,7 @@ def main() -> None:
         print(f"{files} sub-task files, {frames} frames ({src})")
         for workers in args.workers:
             started, cpu_started = time.monotonic(), cpu_seconds()
-            build_languagepolicies(src, work / f"out{workers}", workers=workers)
+            build_languagepolicies(src, work / f"out{workers}", scale=ScaleOut(workers=workers))
             seconds, cpu = time.monotonic() - started, cpu_seconds() - cpu_started
             projected = FULL_DATASET_FILES / (files / seconds)
             projected_cpu = FULL_DATASET_FILES * cpu / files / 2

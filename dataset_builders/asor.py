@@ -37,6 +37,7 @@ file and field; nothing is written.
 from __future__ import annotations
 
 import csv
+import functools
 import re
 import shlex
 import time
@@ -48,6 +49,7 @@ import numpy as np
 
 from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
 from dataset_builders.languagepolicies import SourceError
+from dataset_builders.scaleout import ScaleOut, SlurmSubmission, scale_argv
 from lerobot_lang.language.sentences import TaskSpec
 
 DEFAULT_FPS = 10
@@ -99,26 +101,34 @@ def build_asor(
     resize: tuple[int, int] | None = None,
     overwrite: bool = False,
     repo_id: str | None = None,
-) -> AsorBuildReport:
-    """Convert the annotated ASOR demos under ``src`` into one LeRobot dataset at ``out``."""
+    scale: ScaleOut = ScaleOut(),
+) -> AsorBuildReport | SlurmSubmission:
+    """Convert the annotated ASOR demos under ``src`` into one LeRobot dataset at ``out``.
+
+    ``scale`` splits the demos into shards (:class:`dataset_builders.scaleout.ScaleOut`); a slurm build
+    returns its :class:`dataset_builders.scaleout.SlurmSubmission`.
+    """
     if not isinstance(fps, int) or fps < 1 or (tolerance is not None and not tolerance >= 0):
         raise SourceError(f"fps must be an integer >= 1 and tolerance >= 0, got fps={fps!r}, tolerance={tolerance!r}")
     root = _source_root(src)
     demos, unannotated = find_demos(root)
     cameras = demo_cameras(root, demos[0])
-    from dataset_builders.writer import write_dataset  # imports lerobot
+    from dataset_builders.shards import write_sharded  # imports lerobot
     from lerobot_lang.publish import check_output_dir
     from lerobot_lang.sidecar import read_episode_entries
 
     out = check_output_dir(out, overwrite)
     started = time.monotonic()
-    records = demo_records(root, demos, cameras, tolerance, resize)
-    argv = ["lerobot-lang", "build", "asor", "--src", str(src), "--out", str(out), "--fps", str(fps)]
+    make_records = functools.partial(demo_records, root=root, demos=tuple(demos), cameras=tuple(cameras),
+                                     tolerance=tolerance, resize=resize)
+    argv = ["lerobot-lang", "build", "asor", "--src", str(src), "--out", str(out), "--fps", str(fps), *scale_argv(scale)]
     argv += ["--tolerance", str(tolerance)] if tolerance is not None else []
     argv += ["--resize", "{}x{}".format(*resize)] if resize else []
-    write_dataset(
-        records,
+    written = write_sharded(
+        make_records,
+        len(demos),
         out,
+        scale=scale,
         repo_id=repo_id or f"local/{out.name}",
         fps=fps,
         build_command=shlex.join(argv),
@@ -126,6 +136,8 @@ def build_asor(
         overwrite=overwrite,
         build_info={"builder": "asor", "src": str(root), "cameras": list(cameras), "unannotated_demos": unannotated},
     )
+    if isinstance(written, SlurmSubmission):
+        return written
     entries = read_episode_entries(out)
     return AsorBuildReport(
         out=out,
@@ -239,9 +251,11 @@ def demo_cameras(root: Path, demo: Demo) -> tuple[int, ...]:
 # ---------------------------------------------------------------- one demo
 
 
-def demo_records(root: Path, demos: Sequence[Demo], cameras: Sequence[int], tolerance, resize) -> Iterator:
-    for demo in demos:
-        yield demo_record(root, demo, cameras, tolerance, resize)
+def demo_records(indices: Sequence[int], *, root: Path, demos: Sequence[Demo], cameras: Sequence[int], tolerance,
+                 resize) -> Iterator:
+    """The records of ``demos[i]`` for ``i`` in ``indices`` (runs in shard workers)."""
+    for index in indices:
+        yield demo_record(root, demos[index], cameras, tolerance, resize)
 
 
 def demo_record(root: Path, demo: Demo, cameras: Sequence[int], tolerance: float | None, resize):

@@ -60,6 +60,7 @@ from pathlib import Path
 import numpy as np
 
 from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
+from dataset_builders.scaleout import ScaleOut, SlurmSubmission, scale_argv
 from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import (
@@ -149,18 +150,19 @@ def build_languagepolicies(
     out: Path,
     *,
     fps: int = DEFAULT_FPS,
-    workers: int = 1,
+    scale: ScaleOut = ScaleOut(),
     overwrite: bool = False,
     allow_pickle: bool = False,
     repo_id: str | None = None,
 ) -> LPBuildReport:
     """Convert every LP sub-task file under ``src`` into one LeRobot dataset at ``out``.
 
-    Raises :class:`SourceError` (bad source) or :class:`FileExistsError` (``out``); nothing is then
-    written.
+    ``scale`` splits the files into shards (:class:`dataset_builders.scaleout.ScaleOut`). Raises
+    :class:`SourceError` (bad source) or :class:`FileExistsError` (``out``); nothing is then written.
+    Returns the report, or a :class:`dataset_builders.scaleout.SlurmSubmission` for a slurm build.
     """
-    if not _is_int(fps) or fps < 1 or not _is_int(workers) or workers < 1:
-        raise SourceError(f"fps and workers must be integers >= 1, got fps={fps!r}, workers={workers!r}")
+    if not _is_int(fps) or fps < 1:
+        raise SourceError(f"fps must be an integer >= 1, got fps={fps!r}")
     scan = scan_source(src)
     if scan.pickles and not allow_pickle:
         raise SourceError(
@@ -168,25 +170,27 @@ def build_languagepolicies(
             f"{NORMALIZATION_FILE} (other pickles are then skipped)"
         )
     normalization = read_normalization(scan.normalization) if scan.normalization and allow_pickle else None
-    from dataset_builders.writer import write_sharded  # imports lerobot
+    from dataset_builders.shards import write_sharded  # imports lerobot
     from lerobot_lang.publish import check_output_dir
     from lerobot_lang.sidecar import read_episode_entries
 
     out = check_output_dir(out, overwrite)
     started = time.monotonic()
-    write_sharded(
+    written = write_sharded(
         functools.partial(subtask_records, files=scan.files),
         len(scan.files),
         out,
-        workers=workers,
+        scale=scale,
         repo_id=repo_id or f"local/{out.name}",
         fps=fps,
-        build_command=shlex.join(lp_command(src, out, fps, workers, allow_pickle)),
+        build_command=shlex.join(lp_command(src, out, fps, scale, allow_pickle)),
         features=FEATURES,
         robot_type="ur5_languagepolicies",
         overwrite=overwrite,
         build_info={"builder": "languagepolicies", "catalog_version": CATALOG_VERSION, "src": str(Path(src).resolve()), "normalization": normalization},
     )
+    if isinstance(written, SlurmSubmission):
+        return written
     entries = read_episode_entries(out)
     return LPBuildReport(
         out=out,
@@ -200,9 +204,9 @@ def build_languagepolicies(
     )
 
 
-def lp_command(src: Path, out: Path, fps: int, workers: int, allow_pickle: bool) -> list[str]:
+def lp_command(src: Path, out: Path, fps: int, scale: ScaleOut, allow_pickle: bool) -> list[str]:
     argv = ["lerobot-lang", "build", "languagepolicies", "--src", str(src), "--out", str(out)]
-    argv += ["--fps", str(fps), "--workers", str(workers)] + (["--allow-pickle"] if allow_pickle else [])
+    argv += ["--fps", str(fps), *scale_argv(scale)] + (["--allow-pickle"] if allow_pickle else [])
     return argv
 
 

@@ -5,7 +5,7 @@ videos); with none the dataset has no image feature at all and nothing is render
 segmentation pass of the detections (``observation.objects``, computed on the ``camera_size`` pixel grid
 either way, so they equal a camera build's). Episode ``i`` draws expert seeds ``expert_seed(seed, i, 0)``,
 ``expert_seed(seed, i, 1)``, ... until the expert succeeds, so an episode depends only on
-``(seed, i)``: the dataset is the same for any ``workers``. Each shard of ``n`` episodes may spend
+``(seed, i)``: the dataset is the same for any ``workers`` or ``shards``. Each shard of ``n`` episodes may spend
 ``ATTEMPTS_PER_EPISODE * n`` expert rollouts before the build gives up. Each episode's expert seed
 and attempt count are kept in its ``info`` (its task-spec entry in the sidecar).
 """
@@ -23,6 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from dataset_builders import IMAGE_STORAGES
+from dataset_builders.scaleout import ScaleOut, SlurmSubmission, scale_argv
 from lerobot_lang.envs.episode import EpisodeRecord
 from lerobot_lang.errors import Failure, InputError
 from lerobot_lang.language.catalog import CATALOG_VERSION
@@ -73,7 +74,7 @@ def build_sim(
     episodes: int,
     seed: int,
     out: Path,
-    workers: int = 1,
+    scale: ScaleOut = ScaleOut(),
     camera_size: tuple[int, int] = (128, 128),
     protocol: Protocol = Protocol(),
     overwrite: bool = False,
@@ -90,12 +91,13 @@ def build_sim(
     ``expert_noise`` (rad, 0..``MAX_EXPERT_NOISE``): DART demos, the env executes the expert's actions
     with that much Gaussian noise on each arm joint and the labels stay the expert's clean actions
     (:func:`lerobot_lang.envs.rollout.collect_episode`). ``episode_source`` defaults to the scripted expert ``lerobot_lang.envs.rollout.collect_episode``;
-    with ``workers > 1`` it must be picklable. Raises :class:`BuildInputError` or
+    with more than one shard (``scale``: :class:`dataset_builders.scaleout.ScaleOut`) it must be picklable.
+    Returns the report, or a :class:`dataset_builders.scaleout.SlurmSubmission` for a slurm build. Raises :class:`BuildInputError` or
     :class:`FileExistsError` before anything is written, :class:`ExpertGaveUp` if demos run short.
     """
-    _check_sim_args(task, episodes, seed, workers, camera_size, protocol, cameras, image_storage, expert_noise)
+    _check_sim_args(task, episodes, seed, camera_size, protocol, cameras, image_storage, expert_noise)
     cameras = tuple(cameras)
-    from dataset_builders.writer import write_sharded  # imports torch: slow
+    from dataset_builders.shards import write_sharded  # imports torch: slow
     from lerobot_lang.publish import check_output_dir
     from lerobot_lang.sidecar import read_episode_entries
 
@@ -105,14 +107,14 @@ def build_sim(
         successful_demos, task=task, seed=seed, camera_size=tuple(camera_size), protocol=protocol, source=episode_source,
         cameras=cameras, expert_noise=float(expert_noise),
     )
-    write_sharded(
+    written = write_sharded(
         make_records,
         episodes,
         out,
-        workers=workers,
+        scale=scale,
         repo_id=repo_id or f"local/{out.name}",
         fps=CONTROL_HZ,
-        build_command=sim_command(task, episodes, seed, out, workers, camera_size, protocol, cameras, image_storage,
+        build_command=sim_command(task, episodes, seed, out, scale, camera_size, protocol, cameras, image_storage,
                                   expert_noise),
         overwrite=overwrite,
         image_storage=image_storage,
@@ -121,7 +123,7 @@ def build_sim(
             "catalog_version": CATALOG_VERSION,
             "task": task,
             "seed": seed,
-            "workers": workers,
+            "workers": scale.workers,
             "camera_size": list(camera_size),
             "cameras": list(cameras),
             "image_storage": image_storage,
@@ -130,6 +132,8 @@ def build_sim(
             "protocols": protocol.names,
         },
     )
+    if isinstance(written, SlurmSubmission):
+        return written
     entries = read_episode_entries(out)
     return BuildReport(
         out=out,
@@ -184,7 +188,7 @@ def sim_command(
     episodes: int,
     seed: int,
     out: Path,
-    workers: int,
+    scale: ScaleOut,
     camera_size: tuple[int, int],
     protocol: Protocol,
     cameras: Sequence[str] = ("top",),
@@ -193,7 +197,7 @@ def sim_command(
 ) -> str:
     """The ``lerobot-lang build sim`` command line that makes this build."""
     argv = ["lerobot-lang", "build", "sim", "--task", task, "--episodes", str(episodes), "--seed", str(seed)]
-    argv += ["--out", str(out), "--workers", str(workers), "--camera-size", "{}x{}".format(*camera_size)]
+    argv += ["--out", str(out), *scale_argv(scale), "--camera-size", "{}x{}".format(*camera_size)]
     argv += ["--cameras", ",".join(cameras) or "none"]
     if image_storage != "video":
         argv += ["--image-storage", image_storage]
@@ -213,12 +217,12 @@ def _scripted_expert() -> EpisodeSource:
 
 
 def _check_sim_args(
-    task: str, episodes: int, seed: int, workers: int, camera_size: Sequence[int], protocol: Protocol,
+    task: str, episodes: int, seed: int, camera_size: Sequence[int], protocol: Protocol,
     cameras: Sequence[str], image_storage: str, expert_noise: float,
 ) -> None:
     if task not in TASKS:
         raise BuildInputError(f"unknown task {task!r}; choose one of {', '.join(TASKS)}")
-    for name, value, low in (("episodes", episodes, 1), ("seed", seed, 0), ("workers", workers, 1)):
+    for name, value, low in (("episodes", episodes, 1), ("seed", seed, 0)):
         if not _is_int(value) or value < low:
             raise BuildInputError(f"{name} must be an integer >= {low}, got {value!r}")
     low, high = CAMERA_SIDE_RANGE

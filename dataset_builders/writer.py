@@ -38,7 +38,7 @@ codec. Frames go to lerobot's streaming encoder (faster than its PNG-then-encode
 that holds a whole episode: the encoder drops frames, with only a warning, when its queue is full,
 and with lerobot's default of 30 frames it did so on the first expert build.
 
-Quiet builds: a build prints only its progress bars and summary. :func:`_quiet_build` mutes
+Quiet builds: a build prints only its progress bars and summary. :func:`quiet_build` mutes
 FFmpeg's log lines (libx264's stats, the mp4 muxer's "second pass"), SVT-AV1's banner and the
 ``Map`` progress bars of ``datasets`` while a build runs.
 """
@@ -52,11 +52,10 @@ import itertools
 import json
 import os
 import platform
+import shutil
 import sys
 from collections.abc import Callable, Iterable, Iterator, Sequence, Sized
-from concurrent.futures import ProcessPoolExecutor
 from dataclasses import asdict, dataclass, field
-from multiprocessing import get_context
 from pathlib import Path
 
 import numpy as np
@@ -100,7 +99,7 @@ MERGE_BARS = ("Validate all meta data:", "Copy data and videos:")  # aggregate_d
 
 
 @dataclass(frozen=True)
-class _WriteOptions:
+class WriteOptions:
     """How frames are written; shared by the in-process and the sharded paths."""
 
     repo_id: str
@@ -170,64 +169,11 @@ def write_dataset(
     Returns the resolved ``out``.
     """
     out = prepare_output(out, overwrite)
-    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
-    with _quiet_build(), workspace_for(out) as workspace:
+    options = WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
+    with quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
-        entries = _write_frames(records, dataset, options)
-        _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
-        publish(dataset, out, workspace, overwrite)
-    return out
-
-
-def write_sharded(
-    make_records: RecordsFactory,
-    num_episodes: int,
-    out: Path,
-    *,
-    workers: int,
-    repo_id: str,
-    fps: int,
-    build_command: str,
-    features: dict | None = None,
-    robot_type: str = DEFAULT_ROBOT_TYPE,
-    overwrite: bool = False,
-    video_codec: str | None = None,
-    build_info: dict | None = None,
-    image_storage: str = "video",
-) -> Path:
-    """Like :func:`write_dataset`, with ``workers`` processes each writing a contiguous shard.
-
-    ``make_records(indices)`` must yield the records of those episode indices, in order; it runs
-    in spawned worker processes, so it must be picklable (a module-level function or a
-    ``functools.partial`` of one), and a calling script needs an ``if __name__ == "__main__":``
-    guard. Shards are merged with lerobot's ``aggregate_datasets``; the data parquet equals that of
-    the in-process build of ``make_records(range(num_episodes))``, byte for byte.
-    """
-    if num_episodes < 1:
-        raise ValueError(f"num_episodes must be >= 1, got {num_episodes}")
-    workers = max(1, min(workers, num_episodes))
-    if workers == 1:
-        return write_dataset(
-            make_records(range(num_episodes)),
-            out,
-            repo_id=repo_id,
-            fps=fps,
-            build_command=build_command,
-            features=features,
-            robot_type=robot_type,
-            overwrite=overwrite,
-            video_codec=video_codec,
-            build_info=build_info,
-            image_storage=image_storage,
-        )
-    out = prepare_output(out, overwrite)
-    options = _WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
-    with _quiet_build(), workspace_for(out) as workspace:
-        dataset = workspace / "dataset"
-        shard_roots, entries = _write_shards(make_records, num_episodes, workers, workspace / "shards", options)
-        merge_datasets(shard_roots, dataset, repo_id)
-        _merge_episode_files(shard_roots, dataset)
-        _finish_dataset(dataset, entries, workspace, _build_json(options, build_command, build_info, entries))
+        entries = write_frames(records, dataset, options)
+        finish_dataset(dataset, entries, workspace, build_record(options, build_command, build_info, entries))
         publish(dataset, out, workspace, overwrite)
     return out
 
@@ -236,7 +182,7 @@ def write_sharded(
 
 
 @contextlib.contextmanager
-def _quiet_build() -> Iterator[None]:
+def quiet_build() -> Iterator[None]:
     """Mute the encoders' and ``datasets``' terminal output for the duration of a build.
 
     * FFmpeg: lerobot's encoder thread calls ``av.logging.restore_default_callback()`` after each
@@ -285,10 +231,10 @@ def _default_names(key: str, shape: tuple[int, ...]) -> list[str] | None:
     return None
 
 
-def _write_frames(
+def write_frames(
     records: Iterable[EpisodeRecord],
     root: Path,
-    options: _WriteOptions,
+    options: WriteOptions,
     *,
     desc: str = "episodes",
     position: int = 0,
@@ -394,11 +340,11 @@ def _episode_entry(record: EpisodeRecord, index: int) -> dict:
         "info": record.info,
         "files": sorted(getattr(record, "files", {})),
     }
-    entry = json.loads(json.dumps(entry, default=_json_default))
+    entry = json.loads(json.dumps(entry, default=json_default))
     return {**entry, "uid": sidecar.episode_uid(entry, record.frames)}
 
 
-def _json_default(value):
+def json_default(value):
     if isinstance(value, np.generic):
         return value.item()
     if isinstance(value, np.ndarray):
@@ -409,48 +355,9 @@ def _json_default(value):
 # ---------------------------------------------------------------- shards
 
 
-def _shard_ranges(num_episodes: int, workers: int) -> list[range]:
+def shard_ranges(num_episodes: int, workers: int) -> list[range]:
     bounds = np.linspace(0, num_episodes, workers + 1).round().astype(int)
     return [range(a, b) for a, b in itertools.pairwise(bounds) if b > a]
-
-
-def _write_shard(
-    make_records: RecordsFactory, indices: range, root: Path, options: _WriteOptions, position: int
-) -> list[dict]:
-    """Worker-process body: write one shard dataset (entries numbered from 0 inside the shard)."""
-    desc = f"shard {position} (episodes {indices.start}-{indices.stop - 1})"
-    with _quiet_build():
-        return _write_frames(make_records(indices), root, options, desc=desc, position=position, total=len(indices))
-
-
-def _write_shards(
-    make_records: RecordsFactory, num_episodes: int, workers: int, shards_dir: Path, options: _WriteOptions
-) -> tuple[list[Path], list[dict]]:
-    """Write the shards in parallel; return their roots and the globally renumbered entries."""
-    ranges = _shard_ranges(num_episodes, workers)
-    roots = [shards_dir / f"shard-{k:03d}" for k in range(len(ranges))]
-    shards_dir.mkdir(parents=True)
-    spawn = get_context("spawn")  # no forked copies of torch/EGL state
-    tqdm.set_lock(spawn.RLock())  # one lock shared by all shard progress bars
-    pool = ProcessPoolExecutor(
-        max_workers=len(ranges), mp_context=spawn, initializer=tqdm.set_lock, initargs=(tqdm.get_lock(),)
-    )
-    with pool:
-        jobs = [
-            pool.submit(_write_shard, make_records, indices, root, options, position)
-            for position, (indices, root) in enumerate(zip(ranges, roots, strict=True))
-        ]
-        try:
-            shard_entries = [job.result() for job in jobs]
-        except BaseException:
-            pool.shutdown(cancel_futures=True)
-            raise
-    entries = [
-        {**entry, "episode_index": r.start + entry["episode_index"]}
-        for r, shard in zip(ranges, shard_entries, strict=True)
-        for entry in shard
-    ]
-    return roots, entries
 
 
 def merge_datasets(shard_roots: list[Path], dataset: Path, repo_id: str) -> None:
@@ -476,8 +383,9 @@ def merge_datasets(shard_roots: list[Path], dataset: Path, repo_id: str) -> None
     _rewrite_data_files(dataset, lambda table: table.cast(schema))
 
 
-def _merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:
-    """Move each shard's episode files into the merged dataset (``aggregate_datasets`` skips them)."""
+def merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:
+    """Link (or copy) each shard's episode files into the merged dataset (``aggregate_datasets`` skips
+    them); the shards stay intact until the merged dataset is published."""
     for shard in shard_roots:
         source = sidecar.episode_files_dir(shard)
         for path in sorted(p for p in source.rglob("*") if p.is_file()) if source.is_dir() else []:
@@ -485,7 +393,14 @@ def _merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:
             if target.exists():
                 raise ValueError(f"two episodes have the episode file {path.relative_to(source).as_posix()!r}")
             target.parent.mkdir(parents=True, exist_ok=True)
-            os.replace(path, target)
+            _link_or_copy(path, target)
+
+
+def _link_or_copy(source: Path, target: Path) -> None:
+    try:
+        os.link(source, target)
+    except OSError:
+        shutil.copy2(source, target)
 
 
 def _rewrite_data_files(root: Path, transform: Callable[[pa.Table], pa.Table]) -> None:
@@ -496,7 +411,7 @@ def _rewrite_data_files(root: Path, transform: Callable[[pa.Table], pa.Table]) -
 # ---------------------------------------------------------------- language + sidecar
 
 
-def _finish_dataset(dataset: Path, entries: list[dict], workspace: Path, build: dict) -> None:
+def finish_dataset(dataset: Path, entries: list[dict], workspace: Path, build: dict) -> None:
     """Write the sidecar files and lerobot's language columns into the finished frames."""
     sidecar.write_episode_entries(dataset, entries)
     sidecar.write_build(dataset, build)
@@ -549,7 +464,7 @@ def _info_features(dataset: Path) -> dict:
     return load_info(dataset).features
 
 
-def _build_json(options: _WriteOptions, command: str, build_info: dict | None, entries: list[dict]) -> dict:
+def build_record(options: WriteOptions, command: str, build_info: dict | None, entries: list[dict]) -> dict:
     return {
         "command": command,
         "format_version": sidecar.FORMAT_VERSION,

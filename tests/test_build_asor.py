@@ -133,9 +133,10 @@ def test_summary_counts_dropped_rows_and_unused_images(asor_src, tmp_path, capsy
     assert "dropped 4 joint rows without an image in every camera, ignored 8 unmatched images" in out
 
 
-def test_same_tree_gives_identical_parquet(built, asor_src, tmp_path):
+@pytest.mark.parametrize("scale", [[], ["--workers", "2"]], ids=["in-process", "datatrove-2-workers"])
+def test_same_tree_gives_identical_parquet(built, asor_src, tmp_path, scale):
     again = tmp_path / "again"
-    assert main(["build", "asor", "--src", str(asor_src), "--out", str(again)]) == 0
+    assert main(["build", "asor", "--src", str(asor_src), "--out", str(again), *scale]) == 0
     assert data_files(again) == data_files(built)
     assert read_episode_entries(again) == read_episode_entries(built)
 

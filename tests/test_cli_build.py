@@ -11,6 +11,7 @@ import pytest
 from conftest import fake_episode, run_cli, slow_fake_episode
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from dataset_builders.scaleout import ScaleOut
 from dataset_builders.sim import (
     ATTEMPTS_PER_EPISODE,
     ExpertGaveUp,
@@ -40,6 +41,8 @@ def build_args(out: Path, *extra: str) -> list:
         (["--protocol", "clutter=many"], "protocol clutter needs an integer"),
         (["--episodes", "0"], "episodes must be an integer >= 1, got 0"),
         (["--workers", "0"], "workers must be an integer >= 1"),
+        (["--executor", "slurm"], "a slurm build needs a partition (--slurm-partition)"),
+        (["--shards", "0"], "shards must be an integer >= 1"),
         (["--camera-size", "128"], "expected HxW such as 128x128"),
         (["--camera-size", "15x16"], "even integers in 16..1024"),
     ],
@@ -94,7 +97,7 @@ def test_build_sim_keeps_successful_demos(tmp_path):
 
 def test_build_sim_is_independent_of_worker_count(tmp_path):
     one = build_sim("push", 3, 1, tmp_path / "one", episode_source=fake_episode, camera_size=(16, 16))
-    two = build_sim("push", 3, 1, tmp_path / "two", workers=2, episode_source=fake_episode, camera_size=(16, 16))
+    two = build_sim("push", 3, 1, tmp_path / "two", scale=ScaleOut(workers=2), episode_source=fake_episode, camera_size=(16, 16))
     assert read_episode_entries(one.out) == read_episode_entries(two.out)
 
 

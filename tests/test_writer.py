@@ -13,11 +13,12 @@ from conftest import fake_records
 from lerobot.datasets.language_render import active_at
 from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
+from dataset_builders.scaleout import ScaleOut
+from dataset_builders.shards import write_sharded
 from dataset_builders.writer import (
     OBJECT_FIELDS,
     STATE_NAMES,
     write_dataset,
-    write_sharded,
 )
 from lerobot_lang.sidecar import (
     EPISODE_UID_FEATURE,
@@ -157,7 +158,7 @@ def test_lerobot_dataset_viz_after_removing_language_columns(dataset_root, tmp_p
 def test_sharded_build_merges_all_episodes(tmp_path):
     make_records = functools.partial(fake_records, interjection_every=2)
     out = write_sharded(
-        make_records, 5, tmp_path / "sharded", workers=2, repo_id=REPO_ID, fps=FPS, build_command="pytest shards"
+        make_records, 5, tmp_path / "sharded", scale=ScaleOut(workers=2), repo_id=REPO_ID, fps=FPS, build_command="pytest shards"
     )
     expected = list(make_records(range(5)))
     ds = LeRobotDataset(REPO_ID, root=out, video_backend="pyav")

@@ -6,7 +6,12 @@ import argparse
 from pathlib import Path
 
 from dataset_builders.asor import DEFAULT_FPS, build_asor
-from lerobot_lang.cli.parsing import parse_camera_size
+from lerobot_lang.cli.parsing import (
+    SCALE_OUT_HELP,
+    add_scale_out_arguments,
+    parse_camera_size,
+    scale_out_from,
+)
 
 EXAMPLES = """\
 examples:
@@ -17,7 +22,8 @@ Layout: SRC/<task>_task_annotation.csv, SRC/<task>/<dem>-joints.npy, SRC/<task>/
 One episode per annotated demo; cameras become observation.images.camera_N. Each joint row takes the
 nearest image of each camera within --tolerance; rows lacking one are dropped, unmatched images ignored.
 ('asor' is the old name of this source and still works.)
-"""
+
+""" + SCALE_OUT_HELP
 
 
 def add_parser(sources: argparse._SubParsersAction) -> None:
@@ -37,11 +43,12 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
     parser.add_argument("--resize", type=parse_camera_size, metavar="HxW", help="resize every image (default: keep)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out once done")
     parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
+    add_scale_out_arguments(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     report = build_asor(args.src, args.out, fps=args.fps, tolerance=args.tolerance, resize=args.resize,
-                        overwrite=args.overwrite, repo_id=args.repo_id)
+                        overwrite=args.overwrite, repo_id=args.repo_id, scale=scale_out_from(args))
     print(report.summary())
     return 0

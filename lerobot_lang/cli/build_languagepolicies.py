@@ -10,6 +10,11 @@ from dataset_builders.languagepolicies import (
     NORMALIZATION_FILE,
     build_languagepolicies,
 )
+from lerobot_lang.cli.parsing import (
+    SCALE_OUT_HELP,
+    add_scale_out_arguments,
+    scale_out_from,
+)
 from lerobot_lang.sidecar import EPISODE_FILES_DIR
 
 MAX_WARNINGS_SHOWN = 20
@@ -25,7 +30,8 @@ columns [0..5, 30] (action = next state; the last frame holds), task = voice, th
 under OUT/EPISODE_FILES_DIR (not a per-frame video), the plan and the object table in the
 dataset's task specs. Sentences our parser reads differently from the recorded target are counted
 as warnings.
-""".replace("EPISODE_FILES_DIR", str(EPISODE_FILES_DIR))
+
+""".replace("EPISODE_FILES_DIR", str(EPISODE_FILES_DIR)) + SCALE_OUT_HELP
 
 
 def add_parser(sources: argparse._SubParsersAction) -> None:
@@ -41,21 +47,22 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
     parser.add_argument("--out", required=True, type=Path, metavar="OUT", help="dataset directory to create")
     parser.add_argument("--fps", type=int, default=DEFAULT_FPS, metavar="HZ",
                         help=f"frames per second of state/raw (default {DEFAULT_FPS}, LP's control rate)")
-    parser.add_argument("--workers", type=int, default=1, metavar="K", help="worker processes (default 1)")
     parser.add_argument("--allow-pickle", action="store_true",
                         help=f"allow reading {NORMALIZATION_FILE} (unpickling can run code: trusted data only)")
     parser.add_argument("--overwrite", action="store_true", help="replace an existing dataset at --out once done")
     parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
+    add_scale_out_arguments(parser)
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    report = build_languagepolicies(args.src, args.out, fps=args.fps, workers=args.workers, overwrite=args.overwrite,
+    report = build_languagepolicies(args.src, args.out, fps=args.fps, scale=scale_out_from(args), overwrite=args.overwrite,
                                     allow_pickle=args.allow_pickle, repo_id=args.repo_id)
-    for warning in report.warnings[:MAX_WARNINGS_SHOWN]:
+    warnings = getattr(report, "warnings", ())  # a slurm submission has none yet
+    for warning in warnings[:MAX_WARNINGS_SHOWN]:
         print(f"warning: {warning}")
-    if len(report.warnings) > MAX_WARNINGS_SHOWN:
-        print(f"... and {len(report.warnings) - MAX_WARNINGS_SHOWN} more warnings (info.warnings of each episode's "
+    if len(warnings) > MAX_WARNINGS_SHOWN:
+        print(f"... and {len(warnings) - MAX_WARNINGS_SHOWN} more warnings (info.warnings of each episode's "
               "task spec in the sidecar)")
     print(report.summary())
     return 0

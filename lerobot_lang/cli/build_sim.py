@@ -6,7 +6,12 @@ import argparse
 from pathlib import Path
 
 from dataset_builders import IMAGE_STORAGES
-from lerobot_lang.cli.parsing import parse_camera_size
+from lerobot_lang.cli.parsing import (
+    SCALE_OUT_HELP,
+    add_scale_out_arguments,
+    parse_camera_size,
+    scale_out_from,
+)
 from lerobot_lang.errors import InputError
 from lerobot_lang.tasks import TASKS, parse_protocols
 
@@ -28,6 +33,8 @@ examples:
   lerobot-lang build sim --task push --episodes 20 --seed 0 --out data/push --camera-size 96x128 --overwrite
   lerobot-lang build sim --task pick_pour --episodes 20000 --seed 0 --out data/pick_pour_lp --workers 2 \\
       --cameras none
+  lerobot-lang build sim --task pick --episodes 100000 --seed 0 --out /shared/pick_100k --shards 200 \\
+      --workers 64 --executor slurm --slurm-partition cpu --slurm-time 02:00:00
 
 cameras: --cameras none records no camera at all (LanguagePolicies reads none): the dataset has no
 observation.images.* feature and no videos; observation.state, action, observation.objects, the task
@@ -53,7 +60,8 @@ policies are not starved by the decoder. lerobot's tools read both; `lerobot-edi
 
 The dataset loads with LeRobotDataset(repo_id, root=OUT, video_backend="pyav") and trains with
 lerobot-train --dataset.repo_id=REPO_ID --dataset.root=OUT --dataset.video_backend=pyav.
-"""
+
+""" + SCALE_OUT_HELP
 
 
 def add_parser(sources: argparse._SubParsersAction) -> None:
@@ -69,9 +77,6 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
     parser.add_argument("--episodes", required=True, type=int, metavar="N", help="number of successful demos to keep")
     parser.add_argument("--seed", type=int, default=0, metavar="S", help="build seed: same seed, same demos (default 0)")
     parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="dataset directory to create")
-    parser.add_argument(
-        "--workers", type=int, default=1, metavar="K", help="worker processes, one shard of episodes each (default 1)"
-    )
     parser.add_argument(
         "--camera-size", type=parse_camera_size, default=(128, 128), metavar="HxW",
         help="image size, also the pixel grid of the detection boxes (default 128x128)",
@@ -97,6 +102,7 @@ def add_parser(sources: argparse._SubParsersAction) -> None:
         "--overwrite", action="store_true", help="replace an existing dataset at --out once the new one is complete"
     )
     parser.add_argument("--repo-id", metavar="ID", help="dataset repo id (default local/<name of --out>)")
+    add_scale_out_arguments(parser)
     parser.set_defaults(run=run)
 
 
@@ -112,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
         protocol = parse_protocols(args.protocol)
     except ValueError as error:
         raise InputError(error) from error
-    report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=args.out, workers=args.workers,
+    report = build_sim(task=args.task, episodes=args.episodes, seed=args.seed, out=args.out, scale=scale_out_from(args),
                        camera_size=args.camera_size, protocol=protocol, overwrite=args.overwrite,
                        repo_id=args.repo_id, cameras=args.cameras, image_storage=args.image_storage,
                        expert_noise=args.expert_noise)
