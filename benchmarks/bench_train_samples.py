@@ -11,6 +11,11 @@ family's window of ``sequence_length`` frames).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/bench_train_samples.py [--preset cpu|default|both] [--arms fcvn_attention,act]
 
+``--processes 1,2`` also runs every arm as ``accelerate launch --multi_gpu --num_processes 2 lerobot-train
+... --policy.device=cpu`` (DDP over gloo, one core per process; issue 17; accelerate's ``--cpu`` launcher
+runs one process): its rate counts the samples of both processes,
+``batch_size * processes / (updt_s + data_s)`` of the main process.
+
 Arms read their config from ``configs/train/<type>_tabletop_pick_cpu.yaml`` (the CPU preset; ``--preset
 default``: ``configs/train/<type>_tabletop_pick.yaml``, the sizes before the presets). The dataset is
 built at 64x64 (the presets' size; the default FCVN resizes to its 128, the default VAE-GAN family
@@ -33,7 +38,8 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
 ARMS = ("fcvn_language", "fcvn_attention", "vaegan_mdn", "tfa", "asor_ia", "asor_ea", "rvlnbert", "act")
-CONFIG_TYPE = {"fcvn_language": "fcvn", "fcvn_attention": "fcvn"}
+OTHER_ARMS = ("languagepolicies",)  # not an image policy (a sample is one episode); --arms languagepolicies
+CONFIG_TYPE = {"fcvn_language": "fcvn", "fcvn_attention": "fcvn", "languagepolicies": "lp"}
 EXTRA = {"fcvn_language": ["--policy.conditioning=language"], "fcvn_attention": ["--policy.conditioning=attention"]}
 ASOR_DATA = {"asor_ia", "asor_ea"}
 # LeRobot's ACT as its own docs train it, with the backbone from scratch (no weights download here).
@@ -46,14 +52,17 @@ def config_path(arm: str, preset: str) -> Path | None:
     if arm == "act":
         return None
     suffix = {"cpu": "_cpu", "default": ""}[preset]
-    return REPO / "configs" / "train" / f"{CONFIG_TYPE.get(arm, arm)}_tabletop_pick{suffix}.yaml"
+    path = REPO / "configs" / "train" / f"{CONFIG_TYPE.get(arm, arm)}_tabletop_pick{suffix}.yaml"
+    return path if path.is_file() else REPO / "configs" / "train" / f"{CONFIG_TYPE.get(arm, arm)}_tabletop_pick.yaml"
 
 
 def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_every: int, batch: int | None,
-               out: Path, workers: int | None = None) -> dict:
+               out: Path, workers: int | None = None, processes: int = 1) -> dict:
     """Run ``lerobot-train`` for ``steps`` steps; lerobot's logged samples/s after the first log window."""
     config = config_path(arm, preset)
-    argv = [str(BIN / "lerobot-train"), f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}",
+    launch = [] if processes == 1 else [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes", str(processes),
+                                        "--num_machines", "1", "--mixed_precision", "no", "--dynamo_backend", "no"]
+    argv = [*launch, str(BIN / "lerobot-train"), f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}",
             "--dataset.video_backend=frame_cache", f"--steps={steps}", f"--log_freq={log_every}",
             "--save_checkpoint=false", "--env_eval_freq=0", "--seed=1000", f"--output_dir={out}"]
     argv += ACT_FLAGS + [f"--batch_size={batch or 8}"] if config is None else [f"--config_path={config}"]
@@ -73,8 +82,9 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
     used = batch or _config_batch(config)
     updt = sum(u for u, _ in windows[1:]) / len(windows[1:])
     data_s = sum(d for _, d in windows[1:]) / len(windows[1:])
-    return {"arm": arm, "preset": preset, "side": side, "batch_size": used, "updt_ms": round(updt * 1e3, 1),
-            "data_ms": round(data_s * 1e3, 1), "samples_per_s": round(used / (updt + data_s), 1),
+    return {"arm": arm, "preset": preset, "side": side, "batch_size": used, "processes": processes,
+            "updt_ms": round(updt * 1e3, 1), "data_ms": round(data_s * 1e3, 1),
+            "samples_per_s": round(used * processes / (updt + data_s), 1),
             "steps": steps, "num_workers": workers or 0, "wall_s": round(wall, 1),
             "config": str(config.relative_to(REPO)) if config else "act"}
 
@@ -101,7 +111,8 @@ def build_data(root: Path, episodes: int, side: int) -> tuple[Path, Path]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--preset", choices=("cpu", "default", "both"), default="cpu")
-    parser.add_argument("--arms", default=",".join(ARMS))
+    parser.add_argument("--arms", default=",".join(ARMS), help=f"comma-separated from {', '.join(ARMS + OTHER_ARMS)}")
+    parser.add_argument("--processes", default="1", help="comma-separated process counts, e.g. 1,2 (accelerate launch)")
     parser.add_argument("--episodes", type=int, default=10)
     parser.add_argument("--steps", type=int, default=60)
     parser.add_argument("--log-every", type=int, default=20)
@@ -122,15 +133,16 @@ def main() -> None:
                 if side not in built:
                     built[side] = build_data(root, args.episodes, side)
                 data = built[side][1] if arm in ASOR_DATA else built[side][0]
-                row = train_rate(arm, preset, data, side, args.steps, args.log_every, args.batch_size,
-                                 Path(tmp) / f"train_{preset}_{arm}", args.num_workers)
-                print(json.dumps(row), flush=True)
-                rows.append(row)
-    print("\n| type | preset | frames | batch | workers | update ms | data ms | samples/s |\n"
-          "|---|---|---:|---:|---:|---:|---:|---:|")
+                for processes in map(int, args.processes.split(",")):
+                    row = train_rate(arm, preset, data, side, args.steps, args.log_every, args.batch_size,
+                                     Path(tmp) / f"train_{preset}_{arm}_{processes}", args.num_workers, processes)
+                    print(json.dumps(row), flush=True)
+                    rows.append(row)
+    print("\n| type | preset | frames | batch | processes | workers | update ms | data ms | samples/s |\n"
+          "|---|---|---:|---:|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['arm']} | {r['preset']} | {r['side']}² | {r['batch_size']} | {r['num_workers']} | {r['updt_ms']} | "
-              f"{r['data_ms']} | {r['samples_per_s']} |")
+        print(f"| {r['arm']} | {r['preset']} | {r['side']}² | {r['batch_size']} | {r['processes']} | {r['num_workers']} | "
+              f"{r['updt_ms']} | {r['data_ms']} | {r['samples_per_s']} |")
 
 
 if __name__ == "__main__":

@@ -61,6 +61,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from datasets.features.features import require_storage_embed
 from lerobot.annotations.steerable_pipeline.executor import Executor
 from lerobot.annotations.steerable_pipeline.reader import iter_episodes
 from lerobot.annotations.steerable_pipeline.staging import EpisodeStaging
@@ -70,6 +71,7 @@ from lerobot.annotations.steerable_pipeline.writer import (
     speech_atom,
 )
 from lerobot.configs.video import RGBEncoderConfig
+from lerobot.datasets import dataset_writer as lerobot_dataset_writer
 from lerobot.datasets.aggregate import aggregate_datasets
 from lerobot.datasets.feature_utils import get_hf_features_from_features
 from lerobot.datasets.io_utils import load_info, write_table_one_row_group_per_episode
@@ -264,22 +266,47 @@ def write_frames(
     )
     entries = []
     bar = tqdm(desc=desc, total=total, unit="ep", position=position)
-    try:
-        for index, record in enumerate(itertools.chain([first], records)):
-            _check_record(record, features, index)
-            entry = _episode_entry(record, index)
-            _add_episode(dataset, record, entry["uid"])
-            _write_episode_files(root, record, index)
-            entries.append(entry)
-            bar.update()
-    except BaseException:
-        if dataset.has_pending_frames():
-            dataset.clear_episode_buffer()
-        raise
-    finally:
-        bar.close()
-        dataset.finalize()
+    with _embedding_only_image_columns():
+        try:
+            for index, record in enumerate(itertools.chain([first], records)):
+                _check_record(record, features, index)
+                entry = _episode_entry(record, index)
+                _add_episode(dataset, record, entry["uid"])
+                _write_episode_files(root, record, index)
+                entries.append(entry)
+                bar.update()
+        except BaseException:
+            if dataset.has_pending_frames():
+                dataset.clear_episode_buffer()
+            raise
+        finally:
+            bar.close()
+            dataset.finalize()
     return entries
+
+
+@contextlib.contextmanager
+def _embedding_only_image_columns() -> Iterator[None]:
+    """While frames are written, lerobot's ``save_episode`` embeds images only into episodes that have them.
+
+    lerobot 0.6.1's ``save_episode`` calls ``embed_images`` on every episode: a row-by-row
+    ``datasets.map(embed_table_storage)`` (~8 ms a frame here) that changes nothing when no column
+    holds images (LP's raw files, a video build: their images are elsewhere). The call is skipped for
+    those episodes; lerobot's own function still embeds every PNG column. The parquet is byte for byte
+    the same (``tests/test_writer.py``); issue 17, the LP converter at LP's scale.
+    """
+    embed_images = lerobot_dataset_writer.embed_images
+
+    def embed_images_if_any(dataset):
+        if any(require_storage_embed(feature) for feature in dataset.features.values()):
+            return embed_images(dataset)
+        return dataset
+
+    lerobot_dataset_writer.embed_images = embed_images_if_any
+    try:
+        yield
+    finally:
+        lerobot_dataset_writer.embed_images = embed_images
 
 
 def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:

@@ -199,6 +199,41 @@ def test_forward_steps_the_private_discriminator_and_leaves_the_rest_to_lerobot(
         assert {"attention_l1", "attention_class", "attention_similarity"} <= set(metrics)
 
 
+def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> None:
+    """One process of a 2-process gloo run: lerobot's DDP wrapping (find_unused_parameters), one training
+    forward + backward on this rank's own batch; rank 0 saves every rank's D parameters and G gradients."""
+    torch.set_num_threads(1)
+    torch.distributed.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=world)
+    policy = make_policy("vaegan_mdn")
+    policy.train()
+    before = torch.cat([p.detach().reshape(-1) for p in policy.discriminator.parameters()])
+    with torch.no_grad():  # each process's D starts different (lerobot seeds each process apart)
+        for p in policy.discriminator.parameters():
+            p.add_(0.1 * rank)
+    model = torch.nn.parallel.DistributedDataParallel(policy, find_unused_parameters=True)
+    loss, _ = model(training_batch(seed=rank))
+    loss.backward()
+    d_params = torch.cat([p.detach().reshape(-1) for p in policy.discriminator.parameters()])
+    g_grads = torch.cat([p.grad.reshape(-1) for p in policy.generator.parameters() if p.grad is not None])
+    gathered = [[torch.zeros_like(t) for _ in range(world)] for t in (d_params, g_grads)]
+    torch.distributed.all_gather(gathered[0], d_params)
+    torch.distributed.all_gather(gathered[1], g_grads)
+    if rank == 0:
+        torch.save({"before": before, "d": gathered[0], "g": gathered[1]}, out)
+    torch.distributed.destroy_process_group()
+
+
+def test_the_discriminator_stays_the_same_in_every_process_of_a_ddp_run(tmp_path):
+    """Under accelerate (DDP), D stays out of DDP, starts from the main process's D and averages its
+    gradients over the processes at each of its steps inside forward."""
+    out = tmp_path / "ranks.pt"
+    torch.multiprocessing.spawn(_ddp_discriminator_rank, args=(2, str(tmp_path / "init"), str(out)), nprocs=2)
+    saved = torch.load(out)
+    assert not torch.equal(saved["before"], saved["d"][0])  # D stepped
+    torch.testing.assert_close(saved["d"][0], saved["d"][1])  # and is the same in both processes
+    torch.testing.assert_close(saved["g"][0], saved["g"][1])  # DDP averaged the generator's gradients
+
+
 def test_tfa_generator_learns_the_box_teachers_masked_frame():
     policy = make_policy("tfa")
     policy.train()

@@ -238,3 +238,16 @@ def test_every_build_is_checked_and_a_failed_check_publishes_nothing(records, da
     with pytest.raises(DatasetCheckFailed, match="nothing was written"):
         build(dataset_root, records, overwrite=True)
     assert data_files(dataset_root) == before and not leftovers(dataset_root.parent)
+
+
+@pytest.mark.parametrize("image_storage", ["video", "png"])
+def test_skipping_lerobots_no_op_image_embedding_changes_no_byte(records, tmp_path, monkeypatch, image_storage):
+    """The writer skips lerobot's row-by-row embed_images where no column holds images (issue 17)."""
+    import contextlib
+
+    from dataset_builders import writer
+
+    ours = build(tmp_path / "ours", records[:2], image_storage=image_storage)
+    monkeypatch.setattr(writer, "_embedding_only_image_columns", contextlib.nullcontext)
+    lerobots = build(tmp_path / "lerobots", records[:2], image_storage=image_storage)
+    assert data_files(ours) == data_files(lerobots)

@@ -20,6 +20,12 @@ lerobot's backward, gradient clipping and optimizer step never touch D. One lero
 one D step followed by one G/E/motor step (the authors alternate the same way). D's Adam moments are
 not in lerobot's checkpoints: a resumed run restarts them (D's weights are in ``model.safetensors``).
 
+Under ``accelerate launch`` (DDP) D is left out of DDP (``_ddp_params_and_buffers_to_ignore``): its
+backward inside ``forward`` would otherwise fire DDP's hooks outside lerobot's backward (torch then
+stops with "gradient which is undefined, but still allreduced by DDP reducer"). D keeps itself the
+same in every process instead: the first D step copies it from the main process, and each step
+averages its gradients over the processes (:func:`average_across_processes`).
+
 Data per training sample
 ------------------------
 ``sequence_length`` S consecutive frames (``observation_delta_indices``): the motor network's LSTM is
@@ -134,6 +140,10 @@ class VaeGanMdnFramework(PreTrainedPolicy):
                               config.action_dim * config.chunk_size, diagonal=config.mdn_sigma == "diagonal")
         self.register_buffer("residual_mask", torch.tensor(config.residual_mask(config.action_dim)), persistent=False)
         self._discriminator_optimizer: torch.optim.Optimizer | None = None
+        # DDP wraps the policy under accelerate; D synchronises itself (see the module docstring)
+        self._ddp_params_and_buffers_to_ignore = [
+            f"discriminator.{name}" for name, _ in (*self.discriminator.named_parameters(), *self.discriminator.named_buffers())
+        ]
         self.reset()
 
     # ------------------------------------------------------------------ type hooks
@@ -348,6 +358,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
 
     def _discriminator_optimizer_for_training(self) -> torch.optim.Optimizer:
         if self._discriminator_optimizer is None:
+            copy_from_main_process([*self.discriminator.parameters(), *self.discriminator.buffers()])
             self._discriminator_optimizer = torch.optim.Adam(
                 self.discriminator.parameters(), lr=self.config.discriminator_lr, betas=self.config.optimizer_betas,
                 weight_decay=self.config.optimizer_weight_decay)
@@ -367,6 +378,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         loss_noise = class_loss(self.discriminator(noise)[:2], fake_labels(noise.shape[0], noise.device))
         loss = loss_real + loss_fake + loss_noise
         loss.backward()
+        average_across_processes(self.discriminator.parameters())
         optimizer.step()
         optimizer.zero_grad(set_to_none=True)
         return loss.item()
@@ -422,3 +434,34 @@ def asor_label_sizes(dataset_meta) -> list[int]:
         labels = read_asor(dataset_meta.root).get("labels", {})
         sizes = [max(sizes[0], len(labels.get("object", []))), max(sizes[1], len(labels.get("color", [])))]
     return sizes
+
+
+def _distributed_world() -> int:
+    """The number of processes of a torch.distributed run (accelerate launch), 1 outside one."""
+    if torch.distributed.is_available() and torch.distributed.is_initialized():
+        return torch.distributed.get_world_size()
+    return 1
+
+
+def copy_from_main_process(tensors) -> None:
+    """Give every process the main process's values of ``tensors`` (in place; what DDP does for the
+    parameters it manages when it wraps a module). A no-op in a single process."""
+    if _distributed_world() > 1:
+        for tensor in tensors:
+            torch.distributed.broadcast(tensor.data, src=0)
+
+
+def average_across_processes(parameters) -> None:
+    """Average the gradients of ``parameters`` over the processes of a distributed run (in place), as
+    DDP does for the parameters it manages. A no-op in a single process."""
+    world = _distributed_world()
+    grads = [p.grad for p in parameters if p.grad is not None]
+    if world == 1 or not grads:
+        return
+    flat = torch.cat([g.reshape(-1) for g in grads])
+    torch.distributed.all_reduce(flat)
+    flat /= world
+    offset = 0
+    for g in grads:
+        g.copy_(flat[offset: offset + g.numel()].view_as(g))
+        offset += g.numel()
