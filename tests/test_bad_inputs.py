@@ -174,7 +174,9 @@ def test_lp_other_json_is_a_counted_skip(pick, tmp_path, capsys):
 
 def test_lp_bad_flags(tmp_path, capsys):
     code, _, err = run_cli(["build", "languagepolicies", "--src", SAMPLE, "--out", tmp_path / "ds", "--fps", "0"], capsys)
-    assert_one_line_error(code, err, "fps and workers must be integers >= 1, got fps=0")
+    assert_one_line_error(code, err, "fps must be an integer >= 1, got fps=0")
+    code, _, err = run_cli(["build", "languagepolicies", "--src", SAMPLE, "--out", tmp_path / "ds", "--workers", "0"], capsys)
+    assert_one_line_error(code, err, "workers must be an integer >= 1, got 0")
     code, _, err = run_cli(["build", "languagepolicies", "--src", SAMPLE, "--out", tmp_path / "ds", "--fps", "x"], capsys)
     assert_one_line_error(code, err, "argument --fps: invalid int value: 'x'")
 
