@@ -64,10 +64,12 @@ def main() -> None:
             build_languagepolicies(src, work / f"out{workers}", scale=ScaleOut(workers=workers))
             seconds, cpu = time.monotonic() - started, cpu_seconds() - cpu_started
             projected = FULL_DATASET_FILES / (files / seconds)
-            projected_cpu = FULL_DATASET_FILES * cpu / files / 2
+            # datatrove's workers are children of its forkserver, not of this process: their CPU is not counted
+            by_cpu = (f"{FULL_DATASET_FILES * cpu / files / 2 / 3600:.1f} h from CPU time on 2 free cores"
+                      if workers == 1 else "CPU time of the shard workers not counted")
             print(f"workers={workers}: {seconds:.1f} s wall, {cpu:.1f} CPU s; {files / seconds:.2f} files/s, "
                   f"{frames / seconds:.0f} frames/s (wall); full LP set ({FULL_DATASET_FILES} files) projected "
-                  f"{projected / 3600:.1f} h at this wall rate, {projected_cpu / 3600:.1f} h from CPU time on 2 free cores")
+                  f"{projected / 3600:.1f} h at this wall rate, {by_cpu}")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

@@ -29,6 +29,7 @@ import argparse
 import json
 import os
 import re
+import socket
 import subprocess
 import sys
 import tempfile
@@ -61,7 +62,8 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
     """Run ``lerobot-train`` for ``steps`` steps; lerobot's logged samples/s after the first log window."""
     config = config_path(arm, preset)
     launch = [] if processes == 1 else [str(BIN / "accelerate"), "launch", "--multi_gpu", "--num_processes", str(processes),
-                                        "--num_machines", "1", "--mixed_precision", "no", "--dynamo_backend", "no"]
+                                        "--num_machines", "1", "--mixed_precision", "no", "--dynamo_backend", "no",
+                                        "--main_process_port", str(_free_port())]
     argv = [*launch, str(BIN / "lerobot-train"), f"--dataset.repo_id=local/{data.name}", f"--dataset.root={data}",
             "--dataset.video_backend=frame_cache", f"--steps={steps}", f"--log_freq={log_every}",
             "--save_checkpoint=false", "--env_eval_freq=0", "--seed=1000", f"--output_dir={out}"]
@@ -73,7 +75,7 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
         argv += [f"--num_workers={workers}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     started = time.perf_counter()
-    run = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=REPO)
+    run = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=REPO, timeout=1800)
     wall = time.perf_counter() - started
     windows = [(float(m["updt"]), float(m["data"])) for m in LOG.finditer(run.stdout + run.stderr)]
     if run.returncode != 0 or len(windows) < 2:
@@ -87,6 +89,12 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
             "samples_per_s": round(used * processes / (updt + data_s), 1),
             "steps": steps, "num_workers": workers or 0, "wall_s": round(wall, 1),
             "config": str(config.relative_to(REPO)) if config else "act"}
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
 
 
 def _config_batch(config: Path | None) -> int:

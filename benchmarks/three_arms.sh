@@ -79,26 +79,4 @@ echo "c: whole arm $(( ($(date +%s) - START) / 60 )) min of one core (budget $MI
 wait
 score c_dagger "$OUT/data/pick_dagger.dagger/round_$ROUNDS/train/checkpoints/last/pretrained_model"
 
-$BIN/python - "$OUT" "$TYPE" <<'PY'
-import json, pathlib, re, sys
-import matplotlib
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt
-out, kind = pathlib.Path(sys.argv[1]), sys.argv[2]
-rows, lines = {}, [f"| {kind} arm | pick success (unseen) | Dtc | episodes |", "|---|---:|---:|---:|"]
-for arm in ("a_bc", "b_dart", "c_dagger"):
-    t = json.loads((out / "bench" / arm / "results.json").read_text())["protocols"]["benign"]
-    rows[arm] = {k: t.get(k) for k in ("success", "Pick", "Dtc", "episodes")}
-    lines.append(f"| {arm} | {t['success']:.2f} | {t.get('Dtc', 0):.2f} | {t['episodes']} |")
-(out / "results.json").write_text(json.dumps(rows, indent=1))
-(out / "results.md").write_text("\n".join(lines) + "\n")
-print("\n".join(lines))
-# lerobot's log line follows tqdm's counter (the exact step); its loss has 3 decimals
-step = re.compile(r"(\d+)/\d+ \[[^\]]*\]INFO .*? step:\S+ .*? loss:([\d.e+-]+)")
-for log in ("a_bc", "b_dart", "c_base"):
-    found = [(int(s), float(v)) for s, v in step.findall((out / "logs" / f"train_{log}.log").read_text())]
-    if found:
-        plt.plot(*zip(*found), label=log)
-plt.xlabel("step"); plt.ylabel("training loss"); plt.yscale("log"); plt.legend(); plt.title(f"{kind}: training loss")
-plt.savefig(out / "curves.png", dpi=100)
-PY
+$BIN/python benchmarks/three_arms_report.py "$OUT" "$TYPE"  # results.{md,json}, curves.png
