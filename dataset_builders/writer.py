@@ -61,7 +61,9 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
+from datasets import arrow_dataset as datasets_arrow_dataset
 from datasets.features.features import require_storage_embed
+from datasets.fingerprint import generate_random_fingerprint
 from lerobot.annotations.steerable_pipeline.executor import Executor
 from lerobot.annotations.steerable_pipeline.reader import iter_episodes
 from lerobot.annotations.steerable_pipeline.staging import EpisodeStaging
@@ -266,7 +268,7 @@ def write_frames(
     )
     entries = []
     bar = tqdm(desc=desc, total=total, unit="ep", position=position)
-    with _embedding_only_image_columns():
+    with _lerobot_writer_fast_paths(dataset):
         try:
             for index, record in enumerate(itertools.chain([first], records)):
                 _check_record(record, features, index)
@@ -286,27 +288,53 @@ def write_frames(
 
 
 @contextlib.contextmanager
-def _embedding_only_image_columns() -> Iterator[None]:
-    """While frames are written, lerobot's ``save_episode`` embeds images only into episodes that have them.
+def _lerobot_writer_fast_paths(dataset: LeRobotDataset) -> Iterator[None]:
+    """While our frames are written, three of lerobot 0.6.1's per-episode costs that change nothing here
+    are skipped (issue 17, the LP converter at LP's scale; the parquet is byte for byte the same,
+    ``tests/test_writer.py``):
 
-    lerobot 0.6.1's ``save_episode`` calls ``embed_images`` on every episode: a row-by-row
-    ``datasets.map(embed_table_storage)`` (~8 ms a frame here) that changes nothing when no column
-    holds images (LP's raw files, a video build: their images are elsewhere). The call is skipped for
-    those episodes; lerobot's own function still embeds every PNG column. The parquet is byte for byte
-    the same (``tests/test_writer.py``); issue 17, the LP converter at LP's scale.
+    * ``save_episode`` calls ``embed_images`` on every episode, a row-by-row
+      ``datasets.map(embed_table_storage)`` (~8 ms a frame) that changes nothing when no column holds
+      images (LP's raw files, a video build): it runs only for episodes with an image column;
+    * ``datasets.Dataset.from_dict`` fingerprints each episode's table by hashing all of it with dill
+      (19 % of an LP build's CPU); the fingerprint names ``datasets``' cache files, and an episode's
+      in-memory table has none: it gets a random fingerprint, as ``datasets`` gives uncached results;
+    * a pandas lookup of the task's index for every frame (13 %): a task's index, once it has one,
+      comes from a dict (lerobot only appends tasks, so an index never changes).
     """
     embed_images = lerobot_dataset_writer.embed_images
+    fingerprint = datasets_arrow_dataset.generate_fingerprint
+    meta = dataset.meta
 
-    def embed_images_if_any(dataset):
-        if any(require_storage_embed(feature) for feature in dataset.features.values()):
-            return embed_images(dataset)
-        return dataset
+    def embed_images_if_any(episode):
+        if any(require_storage_embed(feature) for feature in episode.features.values()):
+            return embed_images(episode)
+        return episode
 
     lerobot_dataset_writer.embed_images = embed_images_if_any
+    datasets_arrow_dataset.generate_fingerprint = lambda _dataset: generate_random_fingerprint()
+    meta.get_task_index = _remembered(meta.get_task_index)
     try:
         yield
     finally:
         lerobot_dataset_writer.embed_images = embed_images
+        datasets_arrow_dataset.generate_fingerprint = fingerprint
+        del meta.get_task_index
+
+
+def _remembered(lookup: Callable[[str], int | None]) -> Callable[[str], int | None]:
+    """``lookup`` that remembers the indices it found (not a missing task's None)."""
+    known: dict[str, int] = {}
+
+    def get(task: str) -> int | None:
+        if task not in known:
+            index = lookup(task)
+            if index is None:
+                return None
+            known[task] = index
+        return known[task]
+
+    return get
 
 
 def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:

@@ -241,13 +241,20 @@ def test_every_build_is_checked_and_a_failed_check_publishes_nothing(records, da
 
 
 @pytest.mark.parametrize("image_storage", ["video", "png"])
-def test_skipping_lerobots_no_op_image_embedding_changes_no_byte(records, tmp_path, monkeypatch, image_storage):
-    """The writer skips lerobot's row-by-row embed_images where no column holds images (issue 17)."""
+def test_skipping_lerobots_no_op_per_episode_work_changes_no_byte(records, tmp_path, monkeypatch, image_storage):
+    """The writer skips lerobot's no-op image embedding, datasets' episode fingerprint and the per-frame
+    task lookup while it writes (issue 17); the result is lerobot's, byte for byte, and lerobot's own
+    functions are back afterwards."""
     import contextlib
+
+    from datasets import arrow_dataset
+    from lerobot.datasets import dataset_writer
 
     from dataset_builders import writer
 
+    before = (dataset_writer.embed_images, arrow_dataset.generate_fingerprint)
     ours = build(tmp_path / "ours", records[:2], image_storage=image_storage)
-    monkeypatch.setattr(writer, "_embedding_only_image_columns", contextlib.nullcontext)
+    assert (dataset_writer.embed_images, arrow_dataset.generate_fingerprint) == before
+    monkeypatch.setattr(writer, "_lerobot_writer_fast_paths", lambda dataset: contextlib.nullcontext())
     lerobots = build(tmp_path / "lerobots", records[:2], image_storage=image_storage)
     assert data_files(ours) == data_files(lerobots)

@@ -38,7 +38,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
                         help=f"comma-separated, from {','.join(BENCH_PROTOCOLS)} (default {','.join(DEFAULT_BENCH_PROTOCOLS)})")
     parser.add_argument("--task", default="pick_pour", choices=BENCH_TASKS, help="the task (default pick_pour)")
     parser.add_argument("--episodes", type=int, default=100, help="test scenes per protocol (default 100)")
-    parser.add_argument("--batch-size", type=int, default=2, help="parallel envs in lerobot-eval (default 2)")
+    parser.add_argument("--batch-size", type=int, default=1,
+                        help="envs per lerobot-eval batch (default 1: on 2 cores a batch of 2 was no faster, 0.97 "
+                        "episodes/s either way, and async envs slower, 0.81; benchmarks/RESULTS.md, issue 17)")
     parser.add_argument("--subtask-commands", action="store_true",
                         help="pick_pour: give LP's two commands in turn (pick, then pour) instead of one sentence")
     parser.add_argument("--policy-arg", action="append", default=[], metavar="ARG",
