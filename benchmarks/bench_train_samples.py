@@ -75,7 +75,7 @@ def train_rate(arm: str, preset: str, data: Path, side: int, steps: int, log_eve
         argv += [f"--num_workers={workers}"]
     env = {**os.environ, "OMP_NUM_THREADS": "1", "HF_HUB_OFFLINE": "1", "MUJOCO_GL": "egl"}
     started = time.perf_counter()
-    run = subprocess.run(argv, capture_output=True, text=True, env=env, cwd=REPO, timeout=1800)
+    run = subprocess.run(argv, check=False, capture_output=True, text=True, env=env, cwd=REPO, timeout=1800)
     wall = time.perf_counter() - started
     windows = [(float(m["updt"]), float(m["data"])) for m in LOG.finditer(run.stdout + run.stderr)]
     if run.returncode != 0 or len(windows) < 2:

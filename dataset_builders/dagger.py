@@ -278,7 +278,7 @@ def _train(cfg: DaggerConfig, checkpoint: Path, dataset: Path, out: Path, log=pr
             *cfg.train_args]
     log_file = out.with_name("train.log")
     with log_file.open("w") as handle:
-        done = subprocess.run(argv, stdout=handle, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"})
+        done = subprocess.run(argv, check=False, stdout=handle, stderr=subprocess.STDOUT, env={**os.environ, "HF_HUB_OFFLINE": "1"})
     trained = out / "checkpoints" / "last" / "pretrained_model"
     if done.returncode != 0 or not (trained / "config.json").is_file():
         tail = "\n".join(log_file.read_text().splitlines()[-15:])

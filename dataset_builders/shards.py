@@ -50,8 +50,8 @@ from dataset_builders.writer import (
     merge_episode_files,
     quiet_build,
     shard_ranges,
-    write_dataset,
     write_frames,
+    write_in_process,
 )
 from lerobot_lang.publish import prepare_output, publish, workspace_for
 
@@ -88,9 +88,7 @@ def write_sharded(
     out = prepare_output(out, overwrite)
     options = WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
     if not scale.distributed:
-        return write_dataset(make_records(range(num_episodes)), out, repo_id=repo_id, fps=fps, build_command=build_command,
-                             features=features, robot_type=robot_type, overwrite=overwrite, video_codec=video_codec,
-                             build_info=build_info, image_storage=image_storage)
+        return write_in_process(make_records(range(num_episodes)), out, options, build_command, overwrite, build_info)
     plan = ShardPlan.make(out, num_episodes, scale.shard_count(num_episodes), options, build_command)
     plan.prepare()
     write = WriteShard(make_records, plan, options, scale.workers)

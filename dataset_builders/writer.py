@@ -172,8 +172,13 @@ def write_dataset(
     ``image_storage`` (:data:`dataset_builders.IMAGE_STORAGES`) applies to features made from the records.
     Returns the resolved ``out``.
     """
-    out = prepare_output(out, overwrite)
     options = WriteOptions(repo_id, fps, features, robot_type, video_codec, image_storage)
+    return write_in_process(records, prepare_output(out, overwrite), options, build_command, overwrite, build_info)
+
+
+def write_in_process(records: Iterable[EpisodeRecord], out: Path, options: WriteOptions, build_command: str,
+                     overwrite: bool, build_info: dict | None) -> Path:
+    """:func:`write_dataset` once ``out`` is prepared (:func:`lerobot_lang.publish.prepare_output`)."""
     with quiet_build(), workspace_for(out) as workspace:
         dataset = workspace / "dataset"
         entries = write_frames(records, dataset, options)

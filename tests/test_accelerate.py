@@ -41,7 +41,7 @@ def accelerate_train(args: list, out: Path) -> subprocess.CompletedProcess:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     command = [*launch, BIN / "lerobot-train", *args, "--policy.device=cpu", "--steps=2", "--save_freq=2", "--log_freq=1",
                "--num_workers=0", f"--output_dir={out}"]
-    return subprocess.run([str(a) for a in command], capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
+    return subprocess.run([str(a) for a in command], check=False, capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
 
 
 @pytest.mark.parametrize(

@@ -78,7 +78,7 @@ def test_slurm_builds_write_valid_sbatch_scripts_and_submit_nothing_else(tmp_pat
     assert not (tmp_path / "ds").exists()  # the aggregate job publishes it, later
     write_script, aggregate_script = (p.read_text() for p in result.scripts)
     for script in (write_script, aggregate_script):
-        assert subprocess.run(["bash", "-n"], input=script, text=True).returncode == 0
+        assert subprocess.run(["bash", "-n"], check=False, input=script, text=True).returncode == 0
         assert "#SBATCH --partition=cpu" in script and "#SBATCH --time=01:30:00" in script
         assert "launch_pickled_pipeline" in script and "MUJOCO_GL=" in script
     assert "#SBATCH --array=0-2%2" in write_script and "#SBATCH --cpus-per-task=2" in write_script
