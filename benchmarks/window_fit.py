@@ -6,6 +6,11 @@ Every frame of DS, with the checkpoint's delta windows, through its saved prepro
 ``fit_probe.first_commands`` (the VAE-GAN family: the last window frame's mode command on mu_z, eval
 mode; FCVN: ``training_chunk``) in radians over the 6 arm joints. Beside ``next_command_error.py``
 (the same through ``select_action``) it separates fitting from inference.
+
+For the VAE-GAN family it also reports how noisy the latent the motor network trains on is
+(``config.motor_latent="sample"``: z = mu + sigma * eps): ``latent_snr``, the spread of mu_z over the
+dataset's frames (standard deviation per dimension) over the encoder's mean sigma_z, averaged over
+the dimensions, and the first-command error when the motor reads a sampled z instead of mu_z.
 """
 
 import argparse
@@ -17,7 +22,32 @@ from fcvn_val_loss import load_checkpoint
 from fit_probe import first_commands
 
 
-def window_fit(ckpt: str, root: str) -> float:
+def sampled_first_commands(policy, batch: dict) -> torch.Tensor:
+    """The VAE-GAN family's first command of each window with the motor on sampled z (as it trains)."""
+    from lerobot.utils.constants import OBS_STATE
+
+    from lerobot_lang.policies.common.vaegan.losses import mdn_mode, sample_latent
+
+    c = policy.config
+    size, steps = batch[OBS_STATE].shape[0], policy._sequence_length(batch)
+    _, task = policy._task(batch)
+    mu, log_sigma = policy.encode(policy._network_frames(batch[c.camera_key]), task.repeat_interleave(steps, 0))
+    state = batch[OBS_STATE].reshape(size, steps, -1)
+    z = sample_latent(mu, log_sigma).reshape(size, steps, -1)
+    logit_pi, means, _, _ = policy.motor(policy._motor_inputs(z, task, state))
+    return mdn_mode(logit_pi[:, -1], policy._command_means(means[:, -1:], state[:, -1:])[:, 0])[:, : c.action_dim]
+
+
+def latent_spread(policy, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
+    """(mu_z, sigma_z) of every frame of the batch's windows (N, d_z)."""
+    steps = policy._sequence_length(batch)
+    _, task = policy._task(batch)
+    mu, log_sigma = policy.encode(policy._network_frames(batch[policy.config.camera_key]),
+                                  task.repeat_interleave(steps, 0))
+    return mu, log_sigma.exp()
+
+
+def window_fit(ckpt: str, root: str) -> dict:
     from lerobot.datasets.factory import resolve_delta_timestamps
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.utils.collate import lerobot_collate_fn
@@ -29,13 +59,26 @@ def window_fit(ckpt: str, root: str) -> float:
                              delta_timestamps=resolve_delta_timestamps(policy.config, meta))
     stats = meta.stats[ACTION]
     half_span = torch.tensor((np.asarray(stats["max"]) - np.asarray(stats["min"])) / 2, dtype=torch.float32)
-    errors = []
+    vaegan = hasattr(policy, "motor")
+    errors, sampled_errors, mus, sigmas = [], [], [], []
+    torch.manual_seed(0)
     with torch.no_grad():
         for start in range(0, len(dataset), 64):
             batch = pre(lerobot_collate_fn([dataset[i] for i in range(start, min(start + 64, len(dataset)))]))
             prediction, target = first_commands(policy, batch)
             errors.append(((prediction - target).abs() * half_span)[:, :6])
-    return torch.cat(errors).mean().item()
+            if vaegan:
+                sampled_errors.append(((sampled_first_commands(policy, batch) - target).abs() * half_span)[:, :6])
+                mu, sigma = latent_spread(policy, batch)
+                mus.append(mu)
+                sigmas.append(sigma)
+    out = {"first_command_rad": round(torch.cat(errors).mean().item(), 4)}
+    if vaegan:
+        mu, sigma = torch.cat(mus), torch.cat(sigmas)
+        out.update({"first_command_rad_sampled_z": round(torch.cat(sampled_errors).mean().item(), 4),
+                    "latent_snr": round((mu.std(0) / sigma.mean(0)).mean().item(), 3),
+                    "mu_std": round(mu.std(0).mean().item(), 3), "sigma_mean": round(sigma.mean().item(), 3)})
+    return out
 
 
 def main() -> None:
@@ -45,7 +88,7 @@ def main() -> None:
     args = parser.parse_args()
     torch.set_num_threads(1)
     for ckpt in args.checkpoints:
-        print(json.dumps({"checkpoint": ckpt, "first_command_rad": round(window_fit(ckpt, args.root), 4)}), flush=True)
+        print(json.dumps({"checkpoint": ckpt, **window_fit(ckpt, args.root)}), flush=True)
 
 
 if __name__ == "__main__":

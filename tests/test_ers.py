@@ -12,8 +12,11 @@ import pytest
 
 from lerobot_lang.ers.cdgt import (
     ErsConfig,
+    GraspTable,
+    approach_directions,
     compute_grasp_table,
     ers_from_cdgt,
+    point_approaches,
     scene_cdgt,
 )
 from lerobot_lang.ers.evaluate import (
@@ -55,6 +58,37 @@ def test_empty_scene_ers_is_at_most_one_and_zero_on_the_cup(table):
     centre = int(np.argmin(np.linalg.norm(table.points, axis=1)))
     assert ers[centre] == 0.0  # the base's pedestal would stand in the cup
     assert table.feasible.shape == (9, 9) and table.cdgt.sum() > 0
+
+
+def test_every_base_position_sees_the_same_approaches_relative_to_its_line_to_the_cup(table):
+    """approach_frame="bearing": turning a base position about the cup turns its approaches with it."""
+    for xy in ([0.5, 0.0], [0.0, -0.4], [-0.3, 0.3], [0.2, 0.7]):
+        bearing = np.arctan2(xy[1], xy[0])
+        c, s = np.cos(bearing), np.sin(bearing)
+        turn = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]])
+        relative = point_approaches(TINY, np.array(xy)) @ turn  # rows turned back by -bearing
+        np.testing.assert_allclose(relative, approach_directions(TINY.n_azimuth), atol=1e-12)
+        # the first horizontal approach comes from the base's side of the cup, towards the cup
+        np.testing.assert_allclose(point_approaches(TINY, np.array(xy))[0, :2], -np.array([c, s]), atol=1e-12)
+    world = ErsConfig(**{**TINY.__dict__, "approach_frame": "world"})
+    np.testing.assert_allclose(point_approaches(world, np.array([0.0, -0.4])), approach_directions(4))
+    assert table.approaches.shape == (9, 9, 3)
+    with pytest.raises(ValueError, match="approach_frame"):
+        ErsConfig(approach_frame="base")
+
+
+def test_a_table_stored_before_the_approach_frame_loads_as_world_fixed(table, tmp_path):
+    import json
+    from dataclasses import asdict
+
+    old = {k: v for k, v in asdict(table.config).items() if k != "approach_frame"}
+    arrays = {name: getattr(table, name) for name in ("points", "q_grasp", "q_pre", "path_solution",
+                                                      "path_start", "path_len", "paths")}
+    np.savez(tmp_path / "old.npz", config=json.dumps(old), approaches=approach_directions(4), reach=table.reach,
+             seconds=table.seconds, **arrays)
+    loaded = GraspTable.load(tmp_path / "old.npz")
+    assert loaded.config.approach_frame == "world" and loaded.approaches.shape == (9, 9, 3)
+    assert loaded.config.key() != TINY.key()  # never mistaken for a bearing-frame table in the cache
 
 
 def test_ers_is_zero_out_of_reach():

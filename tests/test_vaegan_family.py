@@ -199,6 +199,22 @@ def test_forward_steps_the_private_discriminator_and_leaves_the_rest_to_lerobot(
         assert {"attention_l1", "attention_class", "attention_similarity"} <= set(metrics)
 
 
+@pytest.mark.parametrize("policy_type", list(TYPES))
+def test_motor_latent_mean_trains_the_motor_on_mu_and_sample_on_a_fresh_draw(policy_type):
+    """With "mean" the motor's NLL of a batch is the same in every training forward (no draw enters
+    it); with "sample" (the authors') every forward draws another z, so it changes."""
+    nll = {}
+    for motor_latent in ("mean", "sample"):
+        policy = make_policy(policy_type, motor_latent=motor_latent)
+        policy.train()
+        batch = training_batch()
+        nll[motor_latent] = [policy.forward(batch)[1]["motor_nll"] for _ in range(2)]
+    assert nll["mean"][0] == pytest.approx(nll["mean"][1], rel=1e-6)
+    assert nll["sample"][0] != pytest.approx(nll["sample"][1], rel=1e-6)
+    with pytest.raises(ValueError, match="motor_latent"):
+        make_policy(policy_type, motor_latent="median")
+
+
 def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> None:
     """One process of a 2-process gloo run: lerobot's DDP wrapping (find_unused_parameters), one training
     forward + backward on this rank's own batch; rank 0 saves every rank's D parameters and G gradients."""

@@ -59,6 +59,10 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     gen.add_argument("--grid", type=int, default=20, help="grid points per side (default 20)")
     gen.add_argument("--grid-half", type=float, default=1.0, help="grid half-extent in m (default 1.0)")
     gen.add_argument("--azimuths", type=int, default=8, help="approaches per elevation ring (default 8: 17 in all)")
+    gen.add_argument("--approach-frame", choices=("bearing", "world"), default="bearing",
+                     help="where each ring of approaches starts: 'bearing' (default: on the line from the base "
+                          "to the cup, so every base position sees the same approaches relative to it) or "
+                          "'world' (at +x everywhere; labels made before 2026-12-23)")
     gen.add_argument("--plan-time", type=float, default=0.5,
                      help="RRT-Connect seconds per problem in the empty scene, computed once (default 0.5)")
     gen.add_argument("--scene-plan-time", type=float, default=0.1,
@@ -131,7 +135,7 @@ def run_generate(args) -> int:
     from lerobot_lang.ers.dataset import GenerationMismatch, generate, load_labels
 
     config = ErsConfig(grid_n=args.grid, grid_half=args.grid_half, n_azimuth=args.azimuths, plan_time=args.plan_time,
-                       scene_plan_time=args.scene_plan_time)
+                       scene_plan_time=args.scene_plan_time, approach_frame=args.approach_frame)
     try:
         done = generate(args.out, args.scenes, args.seed, config, args.cache, workers=args.workers)
     except GenerationMismatch as error:

@@ -2,7 +2,8 @@
 
 Candidate grasps: "two grasps [are] distinct if the approach angle differs by at least pi/4", which
 gives 17 approaches for a cup (Fig. 3.1): 8 horizontal, 8 from 45 deg above, 1 from the top; none
-from below the table. A grasp from base position p counts when (a) mink finds an IK solution for
+from below the table. Each ring starts on the line from the base to the cup (``approach_frame``
+"bearing"), so the approaches are the same relative to the base wherever it stands. A grasp from base position p counts when (a) mink finds an IK solution for
 the grasp pose (the TCP at the cup's centre at GRASP_HEIGHT, its approach axis along the candidate,
 the roll about that axis free since the cup is round) and for the pre-grasp PREGRASP_BACKOFF
 behind it, both collision-free, with a collision-free straight approach between them, and (b)
@@ -47,6 +48,7 @@ JOINT_HIGH = -JOINT_LOW
 SAFETY_MARGIN = 0.005  # m, contacts closer than this count as collisions
 MOTION_STEP = 0.03  # rad, joint-space step when checking a straight motion
 IK_POS_TOL, IK_AXIS_TOL = 2e-3, 2e-2  # m, rad
+APPROACH_FRAMES = ("bearing", "world")
 MAX_SOLUTIONS = 3  # IK solutions kept per (grid point, approach): obstacles may block one branch only
 RANDOM_SEEDS = 4  # random IK seeds tried when the structured ones found no collision-free grasp
 
@@ -61,6 +63,16 @@ class ErsConfig:
     plan_time: float = 0.5  # s, RRT-Connect time limit per problem in the empty scene (computed once)
     ik_iters: int = 150  # mink iterations per IK attempt
     scene_plan_time: float = 0.1  # s, RRT-Connect time limit per problem in a scene with obstacles
+    approach_frame: str = "bearing"  # azimuth 0 of the approaches: "bearing" (the line from the base) or "world" (+x)
+
+    def __post_init__(self):
+        if self.approach_frame not in APPROACH_FRAMES:
+            raise ValueError(f"approach_frame must be one of {APPROACH_FRAMES}, got {self.approach_frame!r}")
+
+    @staticmethod
+    def from_dict(fields: dict) -> ErsConfig:
+        """A stored config; one written before ``approach_frame`` existed used world-fixed approaches."""
+        return ErsConfig(**{"approach_frame": "world", **fields})
 
     def key(self) -> str:
         """Hash of what the empty-scene table depends on (not scene_plan_time)."""
@@ -68,15 +80,33 @@ class ErsConfig:
         return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:12]
 
 
-def approach_directions(n_azimuth: int = 8) -> np.ndarray:
-    """Unit approach axes (A, 3), pointing from the gripper into the cup: 2 rings of n_azimuth and the top."""
+def approach_directions(n_azimuth: int = 8, bearing: float = 0.0) -> np.ndarray:
+    """Unit approach axes (A, 3), pointing from the gripper into the cup: 2 rings of n_azimuth and the top.
+
+    ``bearing`` (rad) is the azimuth of the first approach of each ring: the gripper then comes from
+    the cup's side facing that direction.
+    """
     out = []
     for elevation in (0.0, np.pi / 4):
         for k in range(n_azimuth):
-            a = 2 * np.pi * k / n_azimuth
+            a = bearing + 2 * np.pi * k / n_azimuth
             out.append(-np.array([np.cos(elevation) * np.cos(a), np.cos(elevation) * np.sin(a), np.sin(elevation)]))
     out.append(np.array([0.0, 0.0, -1.0]))
     return np.array(out)
+
+
+def point_approaches(config: ErsConfig, xy: np.ndarray) -> np.ndarray:
+    """The approaches (A, 3) tried from base position ``xy``.
+
+    "bearing": the rings start at the base's own bearing seen from the cup, so every base position
+    sees the same approaches relative to the line from it to the cup, and the empty-scene CDGT is a
+    function of the distance alone (Fig. 3.3's ring), as the seed's rotation-invariant features assume.
+    "world": the rings start at +x wherever the base stands (how labels were made before 2026-12-23):
+    a base at bearing 22.5 deg sees the approaches 22.5 deg off its line, one at 0 deg on it, so the
+    empty map varies with the bearing (RESULTS.md, ERS).
+    """
+    bearing = float(np.arctan2(xy[1], xy[0])) if config.approach_frame == "bearing" else 0.0
+    return approach_directions(config.n_azimuth, bearing)
 
 
 def tool_frame(approach: np.ndarray) -> np.ndarray:
@@ -264,6 +294,7 @@ class GraspTable:
     """The empty-scene results per (grid point, approach, IK solution), shared by every scene.
 
     ``q_grasp`` / ``q_pre`` are (P, A, S, 6), NaN where that IK seed gave nothing usable;
+    ``approaches`` (P, A, 3) are each point's (:func:`point_approaches`);
     ``path_solution`` (P, A) is the solution index whose HOME path was found (-1: none), and that
     path is ``paths[path_start[p, a]: path_start[p, a] + path_len[p, a]]``.
     """
@@ -306,8 +337,12 @@ class GraspTable:
     @staticmethod
     def load(path) -> GraspTable:
         with np.load(path, allow_pickle=False) as f:
-            return GraspTable(config=ErsConfig(**json.loads(str(f["config"]))), points=f["points"],
-                              approaches=f["approaches"], q_grasp=f["q_grasp"], q_pre=f["q_pre"],
+            points = f["points"]
+            approaches = f["approaches"]  # (A, 3) in tables written before per-point approaches
+            if approaches.ndim == 2:
+                approaches = np.broadcast_to(approaches, (len(points), *approaches.shape)).copy()
+            return GraspTable(config=ErsConfig.from_dict(json.loads(str(f["config"]))), points=points,
+                              approaches=approaches, q_grasp=f["q_grasp"], q_pre=f["q_pre"],
                               path_solution=f["path_solution"], path_start=f["path_start"],
                               path_len=f["path_len"], paths=f["paths"], reach=float(f["reach"]),
                               seconds=float(f["seconds"]))
@@ -319,11 +354,10 @@ def empty_scene_rows(config: ErsConfig, point_indices: list[int]) -> list[tuple]
     ik = GraspIK(checker.model, config.ik_iters)
     planner = Planner(checker, config.plan_time)
     points = grid_points(config.grid_n, config.grid_half)
-    approaches = approach_directions(config.n_azimuth)
     reach = reach_radius(checker)
     rows = []
     for p in point_indices:
-        rows.append((p, *_empty_point(checker, ik, planner, points[p], approaches, reach)))
+        rows.append((p, *_empty_point(checker, ik, planner, points[p], point_approaches(config, points[p]), reach)))
     return rows
 
 
@@ -399,7 +433,7 @@ def _empty_rows_job(args):
 
 
 def _assemble(config, points, rows, seconds) -> GraspTable:
-    approaches = approach_directions(config.n_azimuth)
+    approaches = np.stack([point_approaches(config, xy) for xy in points])
     rows = sorted(rows, key=lambda r: r[0])
     path_start = np.zeros((len(points), len(approaches)), dtype=np.int64)
     path_len = np.zeros_like(path_start)
@@ -474,5 +508,5 @@ def ers_from_cdgt(cdgt: np.ndarray, max_empty_cdgt: int) -> np.ndarray:
     return np.asarray(cdgt, dtype=np.float64) / max(1, max_empty_cdgt)
 
 
-__all__ = ["ErsConfig", "GraspTable", "SceneResult", "approach_directions", "compute_grasp_table",
+__all__ = ["ErsConfig", "GraspTable", "SceneResult", "approach_directions", "compute_grasp_table", "point_approaches",
            "ers_from_cdgt", "scene_cdgt"]

@@ -168,4 +168,4 @@ def cached_empty_ers(config: ErsConfig, cache: Path) -> np.ndarray | None:
 
 def load_generation_config(out: Path) -> tuple[ErsConfig, int]:
     meta = json.loads((Path(out) / "generation.json").read_text())
-    return ErsConfig(**meta["config"]), int(meta["seed"])
+    return ErsConfig.from_dict(meta["config"]), int(meta["seed"])

@@ -45,11 +45,11 @@ class AsorEAPolicy(VaeGanMdnFramework):
     def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         c = self.config
         image = {suffix: frames[c.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
-        latents, masked, priors, adversarial, masked_pairs, l1, classification = {}, {}, [], [], [], [], []
+        latents, motor_latents, masked, priors, adversarial, masked_pairs, l1, classification = {}, {}, {}, [], [], [], [], []
         for suffix, target in RECONSTRUCTION_TARGETS.items():
             motor = suffix in self.motor_streams  # every frame, else only rows' frames
             attention, masked[suffix], logits = self.attend(image[suffix], task if motor else rows(task))
-            latents[suffix], prior = sample_and_prior(*self.encoder(masked[suffix]))
+            latents[suffix], motor_latents[suffix], prior = sample_and_prior(*self.encoder(masked[suffix]), c.motor_latent)
             priors.append(prior)
             frame_out, masked_out = self.generator(rows(latents[suffix]))
             adversarial.append((frame_out, rows(image[target])))  # only O' goes to D
@@ -63,6 +63,6 @@ class AsorEAPolicy(VaeGanMdnFramework):
             "attention_class": c.attention_class_weight * torch.stack(classification).mean(),
             "attention_similarity": c.attention_similarity_weight * similarity,
         }
-        return VisualPass(motor_latents=[latents[""], latents["_asor_da"]], real_images=[rows(image[""]), image["_asor_ea"]],
+        return VisualPass(motor_latents=[motor_latents[suffix] for suffix in self.motor_streams], real_images=[rows(image[""]), image["_asor_ea"]],
                           adversarial_pairs=adversarial, reconstruction_pairs=masked_pairs,
                           prior=sum(priors) / len(priors), extra_losses=extra)

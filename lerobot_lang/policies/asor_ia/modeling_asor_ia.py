@@ -24,13 +24,14 @@ class AsorIAPolicy(VaeGanMdnFramework):
 
     def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         image = {suffix: frames[self.config.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
-        latents, priors, pairs = {}, [], []
+        latents, motor_latents, priors, pairs = {}, {}, [], []
         for suffix, target in RECONSTRUCTION_TARGETS.items():
             stream_task = task if suffix in self.motor_streams else rows(task)
-            latents[suffix], prior = sample_and_prior(*self.encode(image[suffix], stream_task))
+            latents[suffix], motor_latents[suffix], prior = sample_and_prior(
+                *self.encode(image[suffix], stream_task), self.config.motor_latent)
             priors.append(prior)
             (reconstruction,) = self.generator(rows(latents[suffix]))
             pairs.append((reconstruction, rows(image[target])))
-        return VisualPass(motor_latents=[latents[""], latents["_asor_da"]],
+        return VisualPass(motor_latents=[motor_latents[suffix] for suffix in self.motor_streams],
                           real_images=[rows(image[""]), image["_asor_ea"]],  # single-target real frames (eq 5.1)
                           adversarial_pairs=pairs, prior=sum(priors) / len(priors))

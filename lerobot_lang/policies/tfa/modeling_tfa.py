@@ -45,8 +45,8 @@ class TFAPolicy(VaeGanMdnFramework):
         seen = rows(frame)  # the frames with visual losses
         masked, teacher_losses = self.teacher_masked_frame(seen, rows(task), rows(class_ids),
                                                            tuple(map(rows, labels)), None if objects is None else rows(objects))
-        z, prior = sample_and_prior(*self.encode(frame, task))
+        z, motor, prior = sample_and_prior(*self.encode(frame, task), self.config.motor_latent)
         frame_out, masked_out = self.generator(rows(z))
-        return VisualPass(motor_latents=[z], real_images=[seen, masked],
+        return VisualPass(motor_latents=[motor], real_images=[seen, masked],
                           adversarial_pairs=[(frame_out, seen), (masked_out, masked)], prior=prior,
                           extra_losses=teacher_losses)

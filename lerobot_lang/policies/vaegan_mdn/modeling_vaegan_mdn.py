@@ -22,7 +22,7 @@ class VaeGanMdnPolicy(VaeGanMdnFramework):
 
     def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         frame = frames[self.config.camera_key]
-        z, prior = sample_and_prior(*self.encode(frame, task))
+        z, motor, prior = sample_and_prior(*self.encode(frame, task), self.config.motor_latent)
         (reconstruction,) = self.generator(rows(z))
-        return VisualPass(motor_latents=[z], real_images=[rows(frame)],
+        return VisualPass(motor_latents=[motor], real_images=[rows(frame)],
                           adversarial_pairs=[(reconstruction, rows(frame))], prior=prior)

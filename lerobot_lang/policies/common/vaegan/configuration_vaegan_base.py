@@ -89,6 +89,11 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     mdn_sigma: str = "isotropic"
     """Each Gaussian's covariance: "isotropic" (one sigma over all outputs, the authors') or "diagonal"
     (one sigma per output, so the gripper's open/close jumps do not set the arm joints' sigma)."""
+    motor_latent: str = "sample"
+    """What the motor network reads of each frame's encoding in training: "sample" (the authors': the
+    reparameterised z = mu + sigma * eps, the one G decodes) or "mean" (mu_z, what it reads at
+    inference). The encoder's sigma is at least e^-1 (its tanh-bounded log sigma, as the code), so
+    "sample" trains the motor on latents noisier than inference's (RESULTS.md, issue 15 memorise)."""
     motor_uses_state: bool = True
     """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
     proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
@@ -152,6 +157,8 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
         super().__post_init__()
         if self.mdn_sigma not in ("isotropic", "diagonal"):
             raise ValueError(f"mdn_sigma must be 'isotropic' or 'diagonal', got {self.mdn_sigma!r}")
+        if self.motor_latent not in ("sample", "mean"):
+            raise ValueError(f"motor_latent must be 'sample' or 'mean', got {self.motor_latent!r}")
         check_inference_memory(self.inference_memory)
         self.check_action_chunks()
         if self.sequence_length < 1 or self.memory_reset_every < 1:

@@ -48,6 +48,7 @@ only the camera ``camera_key``, ``observation.state``, ``task`` and, for "parse"
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import torch
 import torch.nn.functional as F
@@ -403,9 +404,19 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         return class_loss((shape_logits, colour_logits), real_labels), F.mse_loss(fake_features, real_features)
 
 
-def sample_and_prior(mu: torch.Tensor, log_sigma: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-    """(z sample, KL prior term) of one encoded stream."""
-    return sample_latent(mu, log_sigma), kl_to_standard_normal(mu, log_sigma)
+class EncodedStream(NamedTuple):
+    """One stream's latents: ``z`` sampled (G decodes it), ``motor`` what the motor network reads
+    (``config.motor_latent``: the same sample, or the mean mu_z) and the KL prior term."""
+
+    z: torch.Tensor
+    motor: torch.Tensor
+    prior: torch.Tensor
+
+
+def sample_and_prior(mu: torch.Tensor, log_sigma: torch.Tensor, motor_latent: str = "sample") -> EncodedStream:
+    """The sampled z, the motor network's latent and the KL prior term of one encoded stream."""
+    z = sample_latent(mu, log_sigma)
+    return EncodedStream(z, z if motor_latent == "sample" else mu, kl_to_standard_normal(mu, log_sigma))
 
 
 def make_task_attention(config: VaeGanMdnBaseConfig) -> TaskAttention:
