@@ -27,6 +27,7 @@ policy:
   n_action_steps: 1
   temporal_ensemble_coeff: 0.01
   visual_loss_frames: 1
+  motor_latent: mean       # the motor net trains on mu_z, what it reads at inference (RESULTS.md, issue 15: 0 -> 6 / 10 replayed)
   attention_grid: 16        # 16x16 map (64x64 frames -> features at 16x16)
   attention_threshold: 0.5  # t of eq 5.10
 env:

@@ -27,6 +27,7 @@ policy:
   n_action_steps: 1
   temporal_ensemble_coeff: 0.01
   visual_loss_frames: 1
+  motor_latent: mean       # the motor net trains on mu_z, what it reads at inference (RESULTS.md, issue 15: 0 -> 6 / 10 replayed)
 env:
   type: lang_tabletop
   task: pick

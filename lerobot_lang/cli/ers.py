@@ -169,7 +169,7 @@ def _features_and_labels(folders: list[Path], names: tuple[str, ...], cache: Pat
     xs, ys, max_cdgt, configs = [], [], set(), set()
     for folder in folders:
         config, _ = load_generation_config(folder)
-        configs.add((config.grid_n, config.grid_half, config.n_azimuth))
+        configs.add((config.grid_n, config.grid_half, config.n_azimuth, config.approach_frame))
         points = grid_points(config.grid_n, config.grid_half)
         empty = _empty_ers(config, cache, names)
         for label in load_labels(folder):
