@@ -77,6 +77,35 @@ def test_every_base_position_sees_the_same_approaches_relative_to_its_line_to_th
         ErsConfig(approach_frame="base")
 
 
+def test_the_bearing_frame_table_is_a_ring_and_its_turned_grasps_hold_the_cup(table):
+    """One solve per distance, turned to each bearing: the empty-scene CDGT depends on the distance
+    alone, and every turned grasp still puts the TCP on the cup along that point's own approach."""
+    import mujoco
+
+    from lerobot_lang.ers.cdgt import GRASP_HEIGHT, ArmChecker
+
+    distance = np.round(np.linalg.norm(table.points, axis=1), 9)
+    for d in np.unique(distance):
+        assert len(set(table.cdgt[distance == d].tolist())) == 1
+    assert table.cdgt.max() > 0
+    checker = ArmChecker(ErsScene(seed=0, obstacles=()))
+    tcp = mujoco.mj_name2id(checker.model, mujoco.mjtObj.mjOBJ_SITE, "tcp")
+    checked = 0
+    for p in np.flatnonzero(table.cdgt > 0):
+        checker.set_base(table.points[p])
+        for a in np.flatnonzero(table.feasible[p]):
+            s = table.path_solution[p, a]
+            q = table.q_grasp[p, a, s]
+            checker.data.qpos[:6] = q
+            mujoco.mj_kinematics(checker.model, checker.data)
+            np.testing.assert_allclose(checker.data.site_xpos[tcp], [0, 0, GRASP_HEIGHT], atol=5e-3)
+            axis = checker.data.site_xmat[tcp].reshape(3, 3)[:, 2]
+            assert axis @ table.approaches[p, a] > np.cos(0.05)
+            assert checker.path_free(table.path(p, a)) and checker.grasp_free(q, table.q_pre[p, a, s])
+            checked += 1
+    assert checked > 0
+
+
 def test_a_table_stored_before_the_approach_frame_loads_as_world_fixed(table, tmp_path):
     import json
     from dataclasses import asdict

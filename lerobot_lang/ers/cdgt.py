@@ -77,6 +77,8 @@ class ErsConfig:
     def key(self) -> str:
         """Hash of what the empty-scene table depends on (not scene_plan_time)."""
         fields = {k: v for k, v in asdict(self).items() if k != "scene_plan_time"}
+        if self.approach_frame == "bearing":
+            fields["table"] = "one solve per distance"  # see compute_grasp_table
         return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -348,17 +350,44 @@ class GraspTable:
                               seconds=float(f["seconds"]))
 
 
-def empty_scene_rows(config: ErsConfig, point_indices: list[int]) -> list[tuple]:
-    """IK solutions and HOME paths in the empty scene for some grid points (one worker's share)."""
+def empty_scene_rows(config: ErsConfig, solves: list[tuple[int, np.ndarray]]) -> list[tuple]:
+    """IK solutions and HOME paths in the empty scene for some (index, base position) pairs (one
+    worker's share): rows (index, q_grasp, q_pre, path_solution, paths)."""
     checker = ArmChecker(ErsScene(seed=0, obstacles=()))
     ik = GraspIK(checker.model, config.ik_iters)
     planner = Planner(checker, config.plan_time)
-    points = grid_points(config.grid_n, config.grid_half)
     reach = reach_radius(checker)
-    rows = []
-    for p in point_indices:
-        rows.append((p, *_empty_point(checker, ik, planner, points[p], point_approaches(config, points[p]), reach)))
-    return rows
+    return [(i, *_empty_point(checker, ik, planner, xy, point_approaches(config, xy), reach)) for i, xy in solves]
+
+
+def positions_to_solve(config: ErsConfig, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(base positions to solve (S, 2), each grid point's solved position (P,), its pan turn (P,) rad).
+
+    With approaches relative to the bearing the empty scene is the same problem turned about the cup
+    at every bearing: the base only translates and the pan axis is vertical, so turning the scene by
+    beta about the cup is turning the arm's pan by beta. One position per distance, (d, 0), is solved,
+    and each grid point at that distance takes its solutions turned by its bearing; the empty-scene
+    CDGT is then exactly a function of the distance (Fig. 3.3's ring), not of which IK seed or
+    RRT-Connect run happened to succeed at that point (RESULTS.md, ERS). World-fixed approaches
+    solve every grid point.
+    """
+    if config.approach_frame == "world":
+        return points, np.arange(len(points)), np.zeros(len(points))
+    distance = np.round(np.linalg.norm(points, axis=1), 9)
+    unique, solved = np.unique(distance, return_inverse=True)
+    return np.stack([unique, np.zeros_like(unique)], axis=1), solved, np.arctan2(points[:, 1], points[:, 0])
+
+
+def turned_row(row: tuple, turn: float) -> tuple:
+    """(q_grasp, q_pre, path_solution, paths) of a base turned by ``turn`` about the cup, from its
+    solved position's row (index, q_grasp, q_pre, path_solution, paths): every joint
+    solution's pan turned (grasps wrapped as the IK wraps them); each HOME path first spins the
+    upright arm from HOME to the turned HOME, then follows the turned path."""
+    _, q_grasp, q_pre, solution, paths = row
+    pan = np.zeros(6)
+    pan[0] = turn
+    turned_paths = [None if path is None else np.vstack([HOME, path + pan]) if turn else path for path in paths]
+    return wrap(q_grasp + pan), wrap(q_pre + pan), solution, turned_paths
 
 
 def _empty_point(checker, ik, planner, xy, approaches, reach):
@@ -406,26 +435,33 @@ def _grasp_solutions(checker, ik, xy, approach, rng) -> list[tuple[np.ndarray, n
 
 
 def compute_grasp_table(config: ErsConfig, workers: int = 1, progress=None) -> GraspTable:
-    """The empty-scene table for ``config``, split over ``workers`` processes."""
+    """The empty-scene table for ``config``, split over ``workers`` processes (``progress`` counts
+    grid points; see :func:`positions_to_solve` for what is solved)."""
     start = time.perf_counter()
     points = grid_points(config.grid_n, config.grid_half)
-    chunks = [list(range(i, len(points), max(1, workers * 4))) for i in range(max(1, workers * 4))]
-    chunks = [c for c in chunks if c]
-    rows = []
+    positions, solved, turns = positions_to_solve(config, points)
+    per_position = np.bincount(solved, minlength=len(positions))
+    jobs = list(enumerate(positions))
+    chunks = [c for c in (jobs[i::max(1, workers * 4)] for i in range(max(1, workers * 4))) if c]
+    rows = {}
     if workers <= 1:
-        for chunk in chunks:
-            rows += empty_scene_rows(config, chunk)
-            if progress:
-                progress(len(chunk))
+        parts = (empty_scene_rows(config, chunk) for chunk in chunks)
     else:
         import multiprocessing as mp
 
-        with mp.get_context("fork").Pool(workers) as pool:
-            for part in pool.imap_unordered(_empty_rows_job, [(config, c) for c in chunks]):
-                rows += part
-                if progress:
-                    progress(len(part))
-    return _assemble(config, points, rows, time.perf_counter() - start)
+        pool = mp.get_context("fork").Pool(workers)
+        parts = pool.imap_unordered(_empty_rows_job, [(config, c) for c in chunks])
+    try:
+        for part in parts:
+            rows.update((row[0], row) for row in part)
+            if progress:
+                progress(int(sum(per_position[row[0]] for row in part)))
+    finally:
+        if workers > 1:
+            pool.close()
+            pool.join()
+    grid_rows = [(p, *turned_row(rows[solved[p]], float(turns[p]))) for p in range(len(points))]
+    return _assemble(config, points, grid_rows, time.perf_counter() - start)
 
 
 def _empty_rows_job(args):
