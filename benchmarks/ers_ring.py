@@ -32,7 +32,7 @@ def point_cdgt(args) -> tuple[str, float, float, int]:
     planner = cdgt.Planner(checker, config.plan_time)
     xy = radius * np.array([np.cos(bearing), np.sin(bearing)])
     _, _, solution, _ = cdgt._empty_point(checker, ik, planner, xy, cdgt.point_approaches(config, xy),
-                                          cdgt.reach_radius(checker))
+                                          cdgt.reach_radius(checker), cdgt.home(config, xy))
     return frame, radius, bearing, int((solution >= 0).sum())
 
 

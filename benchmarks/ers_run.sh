@@ -5,7 +5,7 @@
 # labels of 2026-12-14), TRAIN (90 scenes, seeds 0..), TEST (27 scenes, seeds 100000.., the same test
 # scenes as RESULTS.md's earlier ERS section), WORKERS (2), LEAF (20), TREES (200).
 # Steps are resumable (ers generate labels only the missing scenes). Writes $OUT/ring.md,
-# $OUT/leaf.txt, $OUT/eval5/table.md, $OUT/eval6/table.md, $OUT/repeat.txt (labels re-run on 3 test scenes).
+# $OUT/leaf.txt, $OUT/eval5/table.md, $OUT/eval6/table.md, $OUT/eval5_50/table.md (50 trees), $OUT/repeat.txt (labels re-run on 3 test scenes).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 export OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} MUJOCO_GL=${MUJOCO_GL:-egl}
@@ -25,5 +25,8 @@ $BIN/lerobot-lang ers train --data "$OUT/train" --min-samples-leaf "$LEAF" --tre
 $BIN/lerobot-lang ers train --data "$OUT/train" --min-samples-leaf "$LEAF" --trees "$TREES" --with-empty-ers --cache "$CACHE" --out "$OUT/model6.skops"
 $BIN/lerobot-lang ers evaluate --data "$OUT/test" --model "$OUT/model.skops" --out "$OUT/eval5"
 $BIN/lerobot-lang ers evaluate --data "$OUT/test" --model "$OUT/model6.skops" --cache "$CACHE" --out "$OUT/eval6"
+# the same with 50 trees: the validation sweep above gives the same ARE at a quarter of the trees' time
+$BIN/lerobot-lang ers train --data "$OUT/train" --min-samples-leaf "$LEAF" --trees 50 --out "$OUT/model50.skops"
+$BIN/lerobot-lang ers evaluate --data "$OUT/test" --model "$OUT/model50.skops" --out "$OUT/eval5_50"
 $BIN/lerobot-lang ers plot --data "$OUT/test" --model "$OUT/model.skops" --scenes 2 6 8 --cache "$CACHE" --out "$OUT/plots"
 [[ -f $OUT/repeat.txt ]] || $BIN/python benchmarks/ers_repeatability.py --data "$OUT/test" --scenes 1 4 8 --cache "$CACHE" | tee "$OUT/repeat.txt"

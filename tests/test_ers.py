@@ -82,7 +82,7 @@ def test_the_bearing_frame_table_is_a_ring_and_its_turned_grasps_hold_the_cup(ta
     alone, and every turned grasp still puts the TCP on the cup along that point's own approach."""
     import mujoco
 
-    from lerobot_lang.ers.cdgt import GRASP_HEIGHT, ArmChecker
+    from lerobot_lang.ers.cdgt import GRASP_HEIGHT, ArmChecker, home
 
     distance = np.round(np.linalg.norm(table.points, axis=1), 9)
     for d in np.unique(distance):
@@ -102,6 +102,7 @@ def test_the_bearing_frame_table_is_a_ring_and_its_turned_grasps_hold_the_cup(ta
             axis = checker.data.site_xmat[tcp].reshape(3, 3)[:, 2]
             assert axis @ table.approaches[p, a] > np.cos(0.05)
             assert checker.path_free(table.path(p, a)) and checker.grasp_free(q, table.q_pre[p, a, s])
+            np.testing.assert_allclose(table.path(p, a)[0], home(TINY, table.points[p]))  # its own home
             checked += 1
     assert checked > 0
 

@@ -7,8 +7,8 @@ from below the table. Each ring starts on the line from the base to the cup (``a
 the grasp pose (the TCP at the cup's centre at GRASP_HEIGHT, its approach axis along the candidate,
 the roll about that axis free since the cup is round) and for the pre-grasp PREGRASP_BACKOFF
 behind it, both collision-free, with a collision-free straight approach between them, and (b)
-OMPL's RRT-Connect finds a collision-free joint path from HOME to the pre-grasp, with MuJoCo's
-collision detection as the validity checker.
+OMPL's RRT-Connect finds a collision-free joint path from home (upright, see :func:`home`) to the
+pre-grasp, with MuJoCo's collision detection as the validity checker.
 
 Work is shared because the base only translates: the IK solutions and the obstacle-free (empty
 scene) paths of each (grid point, approach) are the same in every scene, so they are computed
@@ -78,7 +78,7 @@ class ErsConfig:
         """Hash of what the empty-scene table depends on (not scene_plan_time)."""
         fields = {k: v for k, v in asdict(self).items() if k != "scene_plan_time"}
         if self.approach_frame == "bearing":
-            fields["table"] = "one solve per distance"  # see compute_grasp_table
+            fields["table"] = "one solve per distance, paths from the turned home"  # see compute_grasp_table
         return hashlib.sha1(json.dumps(fields, sort_keys=True).encode()).hexdigest()[:12]
 
 
@@ -238,12 +238,22 @@ def pan_equivalents(q: np.ndarray) -> list[np.ndarray]:
     return out
 
 
-def find_path(checker: ArmChecker, planner: Planner, q_goal: np.ndarray) -> np.ndarray | None:
-    """Straight from HOME if that is free (for q_goal or a pan equivalent), else RRT-Connect."""
+def home(config: ErsConfig, xy: np.ndarray) -> np.ndarray:
+    """Where every path from base position ``xy`` starts: the arm upright over its base (HOME), its
+    pan turned by the base's bearing seen from the cup when the approaches follow that bearing, so
+    that a turned base's problem is the same problem turned (:func:`positions_to_solve`)."""
+    start = HOME.copy()
+    if config.approach_frame == "bearing":
+        start[0] = float(np.arctan2(xy[1], xy[0]))
+    return start
+
+
+def find_path(checker: ArmChecker, planner: Planner, q_goal: np.ndarray, start: np.ndarray = HOME) -> np.ndarray | None:
+    """Straight from ``start`` if that is free (for q_goal or a pan equivalent), else RRT-Connect."""
     for q in pan_equivalents(q_goal):
-        if checker.motion_free(HOME, q):
-            return np.stack([HOME, q])
-    return planner.plan(HOME, q_goal)
+        if checker.motion_free(start, q):
+            return np.stack([start, q])
+    return planner.plan(start, q_goal)
 
 
 class GraspIK:
@@ -357,7 +367,8 @@ def empty_scene_rows(config: ErsConfig, solves: list[tuple[int, np.ndarray]]) ->
     ik = GraspIK(checker.model, config.ik_iters)
     planner = Planner(checker, config.plan_time)
     reach = reach_radius(checker)
-    return [(i, *_empty_point(checker, ik, planner, xy, point_approaches(config, xy), reach)) for i, xy in solves]
+    return [(i, *_empty_point(checker, ik, planner, xy, point_approaches(config, xy), reach, home(config, xy)))
+            for i, xy in solves]
 
 
 def positions_to_solve(config: ErsConfig, points: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -381,22 +392,22 @@ def positions_to_solve(config: ErsConfig, points: np.ndarray) -> tuple[np.ndarra
 def turned_row(row: tuple, turn: float) -> tuple:
     """(q_grasp, q_pre, path_solution, paths) of a base turned by ``turn`` about the cup, from its
     solved position's row (index, q_grasp, q_pre, path_solution, paths): every joint
-    solution's pan turned (grasps wrapped as the IK wraps them); each HOME path first spins the
-    upright arm from HOME to the turned HOME, then follows the turned path."""
+    solution's pan turned (grasps wrapped as the IK wraps them), and each path with it, from the
+    turned base's own :func:`home`."""
     _, q_grasp, q_pre, solution, paths = row
     pan = np.zeros(6)
     pan[0] = turn
-    turned_paths = [None if path is None else np.vstack([HOME, path + pan]) if turn else path for path in paths]
+    turned_paths = [None if path is None else path + pan for path in paths]
     return wrap(q_grasp + pan), wrap(q_pre + pan), solution, turned_paths
 
 
-def _empty_point(checker, ik, planner, xy, approaches, reach):
+def _empty_point(checker, ik, planner, xy, approaches, reach, start):
     q_grasp = np.full((len(approaches), MAX_SOLUTIONS, 6), np.nan)
     q_pre = np.full_like(q_grasp, np.nan)
     solution = np.full(len(approaches), -1)
     paths: list[np.ndarray | None] = [None] * len(approaches)
     checker.set_base(xy)  # the IK shares the checker's model
-    if np.hypot(*xy) > reach or not checker.free(HOME):
+    if np.hypot(*xy) > reach or not checker.free(start):
         return q_grasp, q_pre, solution, paths
     rng = np.random.default_rng(int(1e6 * abs(xy[0]) + 1e3 * abs(xy[1])))
     for a, approach in enumerate(approaches):
@@ -404,7 +415,7 @@ def _empty_point(checker, ik, planner, xy, approaches, reach):
         for s, (qg, qp) in enumerate(solutions):
             q_grasp[a, s], q_pre[a, s] = qg, qp
             if solution[a] < 0:
-                path = find_path(checker, planner, qp)
+                path = find_path(checker, planner, qp, start)
                 if path is not None:
                     solution[a], paths[a] = s, path
     return q_grasp, q_pre, solution, paths
@@ -514,17 +525,18 @@ def scene_cdgt(scene: ErsScene, table: GraspTable) -> SceneResult:
             feasible[p] = table.feasible[p]
             continue
         checker.set_base(xy)
-        if not checker.free(HOME):
+        upright = home(table.config, xy)
+        if not checker.free(upright):
             continue
         for a in np.flatnonzero(table.feasible[p]):
-            feasible[p, a], did_plan = _grasp_feasible(checker, planner, table, p, a)
+            feasible[p, a], did_plan = _grasp_feasible(checker, planner, table, p, a, upright)
             planned += did_plan
     cdgt = feasible.sum(axis=1)
     return SceneResult(feasible=feasible, cdgt=cdgt, ers=ers_from_cdgt(cdgt, table.max_cdgt),
                        seconds=time.perf_counter() - start, planned=planned)
 
 
-def _grasp_feasible(checker, planner, table, p, a) -> tuple[bool, bool]:
+def _grasp_feasible(checker, planner, table, p, a, start) -> tuple[bool, bool]:
     """Whether grasp a from point p survives the scene's obstacles; second value: whether RRT-Connect ran."""
     planned = False
     for s in range(table.q_grasp.shape[2]):
@@ -534,7 +546,7 @@ def _grasp_feasible(checker, planner, table, p, a) -> tuple[bool, bool]:
         if s == table.path_solution[p, a] and checker.path_free(table.path(p, a)):
             return True, planned
         planned = True
-        if find_path(checker, planner, qp) is not None:
+        if find_path(checker, planner, qp, start) is not None:
             return True, planned
     return False, planned
 

@@ -62,10 +62,12 @@ class ErsEstimator:
         ``BaggingRegressor.predict`` validates the input and dispatches through joblib once per
         call and every tree once more; for one scene (400 points) that overhead is most of the time.
         """
-        x = np.asarray(features, dtype=np.float32)
+        x = np.ascontiguousarray(features, dtype=np.float32)
+        every = np.arange(x.shape[1])
         total = np.zeros(len(x))
         for tree, columns in zip(self.model.estimators_, self.model.estimators_features_, strict=True):
-            total += tree.tree_.predict(np.ascontiguousarray(x[:, columns])).reshape(len(x), -1)[:, 0]
+            rows = x if np.array_equal(columns, every) else np.ascontiguousarray(x[:, columns])  # bagging keeps all
+            total += tree.tree_.predict(rows)[:, 0]  # (n, 1): one output
         return total / len(self.model.estimators_)
 
     def save(self, path) -> Path:
