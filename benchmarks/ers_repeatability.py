@@ -4,12 +4,15 @@
 
 RRT-Connect is randomised and time-limited, so a second brute-force run of the same scene can
 label a few grasps differently. The ARE (eq. 3.7) between the stored labels and the re-run is a
-floor for what any estimator can reach against these labels.
+floor for what any estimator can reach against these labels. With ``--scene-plan-time`` the re-run
+gives RRT-Connect more time per problem than the labels had: the ARE then measures how much the
+labels' time limit decides.
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 
 import numpy as np
@@ -24,9 +27,14 @@ def main() -> None:
     parser.add_argument("--data", type=Path, required=True)
     parser.add_argument("--scenes", type=int, nargs="+", required=True)
     parser.add_argument("--cache", type=Path, default=Path("outputs/ers/cache"))
+    parser.add_argument("--scene-plan-time", type=float,
+                        help="re-run with this RRT-Connect limit per problem (s) instead of the labels' own")
     args = parser.parse_args()
     config, _ = load_generation_config(args.data)
-    table = GraspTable.load(args.cache / f"empty_{config.key()}.npz")
+    table_key = config.key()  # scene_plan_time is not part of it
+    if args.scene_plan_time is not None:
+        config = dataclasses.replace(config, scene_plan_time=args.scene_plan_time)
+    table = GraspTable.load(args.cache / f"empty_{table_key}.npz")
     table.config = config
     labels = {lab.index: lab for lab in load_labels(args.data)}
     ares = []
