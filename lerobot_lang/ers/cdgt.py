@@ -3,8 +3,8 @@
 Candidate grasps: "two grasps [are] distinct if the approach angle differs by at least pi/4", which
 gives 17 approaches for a cup (Fig. 3.1): 8 horizontal, 8 from 45 deg above, 1 from the top; none
 from below the table. Each ring starts on the line from the base to the cup (``approach_frame``
-"bearing"), so the approaches are the same relative to the base wherever it stands. A grasp from base position p counts when (a) mink finds an IK solution for
-the grasp pose (the TCP at the cup's centre at GRASP_HEIGHT, its approach axis along the candidate,
+"bearing"), so the approaches are the same relative to the base wherever it stands. A grasp from
+base position p counts when (a) mink finds an IK solution for the grasp pose (the TCP at the cup's centre at GRASP_HEIGHT, its approach axis along the candidate,
 the roll about that axis free since the cup is round) and for the pre-grasp PREGRASP_BACKOFF
 behind it, both collision-free, with a collision-free straight approach between them, and (b)
 OMPL's RRT-Connect finds a collision-free joint path from home (upright, see :func:`home`) to the
@@ -12,7 +12,8 @@ pre-grasp, with MuJoCo's collision detection as the validity checker.
 
 Work is shared because the base only translates: the IK solutions and the obstacle-free (empty
 scene) paths of each (grid point, approach) are the same in every scene, so they are computed
-once (:class:`GraspTable`). A scene then only re-checks them against its obstacles, and plans
+once (:class:`GraspTable`), for one position per distance from the cup, turned to every bearing
+(:func:`positions_to_solve`). A scene then only re-checks them against its obstacles, and plans
 only where the stored path collides. Grid points out of the arm's reach of every obstacle keep
 their empty-scene CDGT. Only grasps feasible in the empty scene are tried with obstacles, so
 CDGT(p, O) <= CDGT(p, {}) holds by construction (eq. 3.1's remark), and a path valid among more
