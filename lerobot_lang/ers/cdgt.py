@@ -4,9 +4,9 @@ Candidate grasps: "two grasps [are] distinct if the approach angle differs by at
 gives 17 approaches for a cup (Fig. 3.1): 8 horizontal, 8 from 45 deg above, 1 from the top; none
 from below the table. Each ring starts on the line from the base to the cup (``approach_frame``
 "bearing"), so the approaches are the same relative to the base wherever it stands. A grasp from
-base position p counts when (a) mink finds an IK solution for the grasp pose (the TCP at the cup's centre at GRASP_HEIGHT, its approach axis along the candidate,
-the roll about that axis free since the cup is round) and for the pre-grasp PREGRASP_BACKOFF
-behind it, both collision-free, with a collision-free straight approach between them, and (b)
+base position p counts when (a) mink finds an IK solution for the grasp pose (the TCP at the
+cup's centre at GRASP_HEIGHT, its approach axis along the candidate, the roll about that axis free
+since the cup is round) and for the pre-grasp PREGRASP_BACKOFF behind it, both collision-free, with a collision-free straight approach between them, and (b)
 OMPL's RRT-Connect finds a collision-free joint path from home (upright, see :func:`home`) to the
 pre-grasp, with MuJoCo's collision detection as the validity checker.
 
