@@ -100,7 +100,7 @@ def _free_port() -> int:
 def _config_batch(config: Path | None) -> int:
     if config is None:
         return 8
-    match = re.search(r"^batch_size:\s*(\d+)", config.read_text(), re.M)
+    match = re.search(r"^batch_size:\s*(\d+)", config.read_text(), re.MULTILINE)
     return int(match[1]) if match else 8
 
 

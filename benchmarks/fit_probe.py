@@ -47,16 +47,31 @@ def first_commands(policy, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
     if hasattr(policy, "training_chunk"):
         target = batch[ACTION][:, 0] if batch[ACTION].ndim == 3 else batch[ACTION]
         return policy.training_chunk(batch)[0][:, 0], target
+    size, steps = batch[OBS_STATE].shape[0], policy._sequence_length(batch)
+    mu, _, task = vaegan_latents(policy, batch)
+    command = vaegan_first_command(policy, batch, mu, task)
+    return command, batch[ACTION].reshape(size, -1, policy.config.action_dim)[:, steps - 1]
+
+
+def vaegan_latents(policy, batch: dict) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+    """(mu_z, log sigma_z) of every frame of the batch's windows (N, d_z), and the task one-hot (B, .)."""
+    _, task = policy._task(batch)
+    steps = policy._sequence_length(batch)
+    mu, log_sigma = policy.encode(policy._network_frames(batch[policy.config.camera_key]), task.repeat_interleave(steps, 0))
+    return mu, log_sigma, task
+
+
+def vaegan_first_command(policy, batch: dict, latents: torch.Tensor, task: torch.Tensor) -> torch.Tensor:
+    """The VAE-GAN family's first command (B, A) of each window with the motor on ``latents`` (N, d_z)."""
+    from lerobot.utils.constants import OBS_STATE
+
     from lerobot_lang.policies.common.vaegan.losses import mdn_mode
 
-    c = policy.config
     size, steps = batch[OBS_STATE].shape[0], policy._sequence_length(batch)
-    _, task = policy._task(batch)
-    mu, _ = policy.encode(policy._network_frames(batch[c.camera_key]), task.repeat_interleave(steps, 0))
     state = batch[OBS_STATE].reshape(size, steps, -1)
-    logit_pi, means, _, _ = policy.motor(policy._motor_inputs(mu.reshape(size, steps, -1), task, state))
+    logit_pi, means, _, _ = policy.motor(policy._motor_inputs(latents.reshape(size, steps, -1), task, state))
     command = mdn_mode(logit_pi[:, -1], policy._command_means(means[:, -1:], state[:, -1:])[:, 0])
-    return command[:, : c.action_dim], batch[ACTION].reshape(size, -1, c.action_dim)[:, steps - 1]
+    return command[:, : policy.config.action_dim]
 
 
 def main() -> None:

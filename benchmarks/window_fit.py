@@ -19,32 +19,7 @@ import json
 import numpy as np
 import torch
 from fcvn_val_loss import load_checkpoint
-from fit_probe import first_commands
-
-
-def sampled_first_commands(policy, batch: dict) -> torch.Tensor:
-    """The VAE-GAN family's first command of each window with the motor on sampled z (as it trains)."""
-    from lerobot.utils.constants import OBS_STATE
-
-    from lerobot_lang.policies.common.vaegan.losses import mdn_mode, sample_latent
-
-    c = policy.config
-    size, steps = batch[OBS_STATE].shape[0], policy._sequence_length(batch)
-    _, task = policy._task(batch)
-    mu, log_sigma = policy.encode(policy._network_frames(batch[c.camera_key]), task.repeat_interleave(steps, 0))
-    state = batch[OBS_STATE].reshape(size, steps, -1)
-    z = sample_latent(mu, log_sigma).reshape(size, steps, -1)
-    logit_pi, means, _, _ = policy.motor(policy._motor_inputs(z, task, state))
-    return mdn_mode(logit_pi[:, -1], policy._command_means(means[:, -1:], state[:, -1:])[:, 0])[:, : c.action_dim]
-
-
-def latent_spread(policy, batch: dict) -> tuple[torch.Tensor, torch.Tensor]:
-    """(mu_z, sigma_z) of every frame of the batch's windows (N, d_z)."""
-    steps = policy._sequence_length(batch)
-    _, task = policy._task(batch)
-    mu, log_sigma = policy.encode(policy._network_frames(batch[policy.config.camera_key]),
-                                  task.repeat_interleave(steps, 0))
-    return mu, log_sigma.exp()
+from fit_probe import first_commands, vaegan_first_command, vaegan_latents
 
 
 def window_fit(ckpt: str, root: str) -> dict:
@@ -52,6 +27,8 @@ def window_fit(ckpt: str, root: str) -> dict:
     from lerobot.datasets.lerobot_dataset import LeRobotDataset, LeRobotDatasetMetadata
     from lerobot.utils.collate import lerobot_collate_fn
     from lerobot.utils.constants import ACTION
+
+    from lerobot_lang.policies.common.vaegan.losses import sample_latent
 
     meta = LeRobotDatasetMetadata("local/fit", root=root)
     policy, pre, _ = load_checkpoint(ckpt, dataset_meta=meta)
@@ -68,10 +45,11 @@ def window_fit(ckpt: str, root: str) -> dict:
             prediction, target = first_commands(policy, batch)
             errors.append(((prediction - target).abs() * half_span)[:, :6])
             if vaegan:
-                sampled_errors.append(((sampled_first_commands(policy, batch) - target).abs() * half_span)[:, :6])
-                mu, sigma = latent_spread(policy, batch)
+                mu, log_sigma, task = vaegan_latents(policy, batch)
+                sampled = vaegan_first_command(policy, batch, sample_latent(mu, log_sigma), task)
+                sampled_errors.append(((sampled - target).abs() * half_span)[:, :6])
                 mus.append(mu)
-                sigmas.append(sigma)
+                sigmas.append(log_sigma.exp())
     out = {"first_command_rad": round(torch.cat(errors).mean().item(), 4)}
     if vaegan:
         mu, sigma = torch.cat(mus), torch.cat(sigmas)
