@@ -28,7 +28,9 @@ policy:
   temporal_ensemble_coeff: 0.01
   visual_loss_frames: 1
   motor_latent: mean       # the motor net trains on mu_z, what it reads at inference (RESULTS.md, issue 15: 0 -> 6 / 10 replayed)
-  attention_grid: 16        # 16x16 map (64x64 frames -> features at 16x16)
+  # 8x8 map: at image_size 32 the attention's features are 8x8 (two stride-2 convs), so the paper's
+  # 16x16 regions would only repeat each feature cell 2x2 (and cost 0.36 -> 0.28 s a step; RESULTS.md)
+  attention_grid: 8
   attention_threshold: 0.5  # t of eq 5.10
 env:
   type: lang_tabletop

@@ -8,5 +8,6 @@ Kept import-free: ``common.constants`` is read by the env and the viewers withou
 * ``text_encoding``: LP's vocabularies, word embeddings and sentence GRU, and the batch's sentences;
 * ``episodes``: whole training episodes (or their first frames) read from a dataset and its sidecar;
 * ``lp_network``: LanguagePolicies' network (language, attention, controller), reused by FCVN;
+* ``optimizers``: lerobot's Adam / AdamW presets with torch's fused kernel (every type's preset);
 * ``vaegan/``: the VAE-GAN + LSTM-MDN base of ``vaegan_mdn``, ``tfa``, ``asor_ia`` and ``asor_ea``.
 """

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import (
@@ -26,6 +25,7 @@ from lerobot_lang.policies.common.features import (
     pick_camera,
     resolve_shared_range,
 )
+from lerobot_lang.policies.common.optimizers import FusedAdamConfig
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 CONDITIONINGS = ("language", "attention")
@@ -153,8 +153,8 @@ class FCVNConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
         if self.image_size < low:
             raise ValueError(f"image_size must be >= {low} ({self.backbone} downsamples {low}x), got {self.image_size}")
 
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)
+    def get_optimizer_preset(self) -> FusedAdamConfig:
+        return FusedAdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)
 
     def get_scheduler_preset(self) -> None:
         return None

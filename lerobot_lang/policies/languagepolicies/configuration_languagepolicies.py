@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import (
@@ -22,6 +21,7 @@ from lerobot_lang.policies.common.features import (
     resolve_shared_range,
 )
 from lerobot_lang.policies.common.lp_network import check_object_encoding
+from lerobot_lang.policies.common.optimizers import FusedAdamConfig
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 from lerobot_lang.policies.common.text_encoding import check_text_encoder
 
@@ -188,8 +188,8 @@ class LanguagePoliciesConfig(PreTrainedConfig):
         if self.n_obs_steps != 1:
             raise ValueError(f"LanguagePolicies reads one observation per step, got n_obs_steps={self.n_obs_steps}")
 
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(
+    def get_optimizer_preset(self) -> FusedAdamConfig:
+        return FusedAdamConfig(
             lr=self.optimizer_lr,
             betas=self.optimizer_betas,
             eps=self.optimizer_eps,

@@ -11,7 +11,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamWConfig
 from lerobot.utils.constants import OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
@@ -22,6 +21,7 @@ from lerobot_lang.policies.common.features import (
     pick_camera,
     resolve_shared_range,
 )
+from lerobot_lang.policies.common.optimizers import FusedAdamWConfig
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 
@@ -125,8 +125,8 @@ class RVLNBertConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
         if self.d_model % self.n_heads:
             raise ValueError(f"d_model ({self.d_model}) must be divisible by n_heads ({self.n_heads})")
 
-    def get_optimizer_preset(self) -> AdamWConfig:
-        return AdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
+    def get_optimizer_preset(self) -> FusedAdamWConfig:
+        return FusedAdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
                            grad_clip_norm=self.optimizer_grad_clip_norm)
 
     def get_scheduler_preset(self) -> None:

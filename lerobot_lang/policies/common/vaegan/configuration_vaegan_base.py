@@ -9,7 +9,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
@@ -22,6 +21,7 @@ from lerobot_lang.policies.common.features import (
     pick_camera,
     resolve_shared_range,
 )
+from lerobot_lang.policies.common.optimizers import FusedAdamConfig
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 from .task_codes import N_CLASSES, N_COLOURS, N_SHAPES
@@ -177,8 +177,8 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     def stream_key(self, suffix: str) -> str:
         return f"{self.camera_key}{suffix}"
 
-    def get_optimizer_preset(self) -> AdamConfig:
-        return AdamConfig(lr=self.optimizer_lr, betas=self.optimizer_betas, weight_decay=self.optimizer_weight_decay,
+    def get_optimizer_preset(self) -> FusedAdamConfig:
+        return FusedAdamConfig(lr=self.optimizer_lr, betas=self.optimizer_betas, weight_decay=self.optimizer_weight_decay,
                           grad_clip_norm=self.optimizer_grad_clip_norm)
 
     def get_scheduler_preset(self) -> None:

@@ -1,0 +1,33 @@
+"""Adam and AdamW with torch's fused kernel, as lerobot optimizer presets (``--optimizer.type``).
+
+lerobot's ``adam`` / ``adamw`` build ``torch.optim.Adam(W)`` with torch's default implementation,
+which on the CPU is a Python loop over the parameter tensors: 7-9 ms a step for the VAE-GAN CPU
+presets' 1.5 M parameters in 68-92 tensors, against 1.6-2.0 ms fused (``benchmarks/RESULTS.md``,
+issue 15 samples/s). The update is the same algorithm; every policy type of ours returns these
+presets from ``get_optimizer_preset``. ``--optimizer.fused=false`` restores the loop (e.g. on a
+device torch has no fused kernel for).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lerobot.optim import AdamConfig, AdamWConfig, OptimizerConfig
+
+
+@OptimizerConfig.register_subclass("fused_adam")
+@dataclass
+class FusedAdamConfig(AdamConfig):
+    """lerobot's ``adam`` with ``fused`` passed to ``torch.optim.Adam`` (its ``build`` passes every field)."""
+
+    fused: bool = True
+    """Use torch's fused Adam kernel (CPU, CUDA, MPS); false: torch's per-tensor loop."""
+
+
+@OptimizerConfig.register_subclass("fused_adamw")
+@dataclass
+class FusedAdamWConfig(AdamWConfig):
+    """lerobot's ``adamw`` with ``fused`` passed to ``torch.optim.AdamW``."""
+
+    fused: bool = True
+    """Use torch's fused AdamW kernel (CPU, CUDA, MPS); false: torch's per-tensor loop."""
