@@ -115,6 +115,7 @@ BENCH_PROTOCOLS: dict[str, dict] = {
     "interjection": {"interjection": True},
     "clutter": {"clutter": 2},
     "push": {"disturbance": "push"},
+    "visual_distractor": {"visual_distractor": True},
 }
 """``bench`` protocol presets: name -> the :class:`Protocol` fields it switches on."""
 DEFAULT_BENCH_PROTOCOLS = ("benign", "heldout", "illumination", "disturbance", "interjection")

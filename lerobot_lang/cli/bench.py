@@ -18,26 +18,37 @@ examples:
   lerobot-lang bench lp --policy CKPT --out DIR --task pick --protocols benign,clutter,push --episodes 50 \
       --policy-arg=--env.observation_height=64 --policy-arg=--env.observation_width=64   # a 64x64-camera policy
 
-For each protocol it runs lerobot-eval (with --env.record_dir) and writes DIR/results.{md,json,png}
-with LP's metrics beside the LP paper's numbers.
+  lerobot-lang bench table --config configs/eval/asor_table_5_1.yaml          # build, train, score: ASOR Table 5.1
+  lerobot-lang bench table --config configs/eval/tfa_push_recovery.yaml --episodes 20 --out outputs/tables/push_quick
+
+For each protocol `lp` runs lerobot-eval (with --env.record_dir) and writes DIR/results.{md,json,png}
+with LP's metrics beside the LP paper's numbers. `table` builds the config's datasets, trains each row
+(lerobot-train, the same budget per row), scores every row on the same scenes with `lp`'s metrics and
+writes DIR/table.{md,json} with 95 % Wilson intervals beside the paper; every step resumes.
 """
 
 
 def add_parser(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
-        "bench", help="score a policy under the lang_tabletop protocols with LP's metrics",
+        "bench", help="score a policy under the lang_tabletop protocols (lp), or reproduce a seed paper's table (table)",
         description="Run lerobot-eval over lang_tabletop protocols and tabulate LanguagePolicies' metrics\n"
         "(Pick, Pour, Seq, Dtc, PIn, QDif, MAE, Dst, per-feature pour success) beside the paper's, with the\n"
         "success rate, nDTW / SDTW of the TCP path against the scripted expert's on the same scene (d_th 0.1 m)\n"
         "the share of episodes a disturbance actually hit, and the success rate among those (recovered).",
         epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("suite", choices=["lp"], help="the metric suite (lp: LanguagePolicies')")
-    parser.add_argument("--policy", required=True, type=Path, metavar="CKPT", help="a pretrained_model folder")
-    parser.add_argument("--out", required=True, type=Path, metavar="DIR", help="where results and eval runs go")
+    parser.add_argument("suite", choices=["lp", "table"],
+                        help="lp: one policy under LanguagePolicies' metrics; table: a seed paper's comparison "
+                        "from --config")
+    parser.add_argument("--policy", type=Path, metavar="CKPT", help="lp: a pretrained_model folder")
+    parser.add_argument("--config", type=Path, metavar="YAML",
+                        help="table: a table config, e.g. configs/eval/asor_table_5_1.yaml")
+    parser.add_argument("--out", type=Path, metavar="DIR",
+                        help="where results and eval runs go (lp: required; table: default outputs/tables/<name>)")
     parser.add_argument("--protocols", default=",".join(DEFAULT_BENCH_PROTOCOLS),
                         help=f"comma-separated, from {','.join(BENCH_PROTOCOLS)} (default {','.join(DEFAULT_BENCH_PROTOCOLS)})")
     parser.add_argument("--task", default="pick_pour", choices=BENCH_TASKS, help="the task (default pick_pour)")
-    parser.add_argument("--episodes", type=int, default=100, help="test scenes per protocol (default 100)")
+    parser.add_argument("--episodes", type=int, default=None,
+                        help="test scenes per protocol (default 100; table: the config's)")
     parser.add_argument("--batch-size", type=int, default=1,
                         help="envs per lerobot-eval batch (default 1: on 2 cores a batch of 2 was no faster, 0.97 "
                         "episodes/s either way, and async envs slower, 0.81; benchmarks/RESULTS.md, issue 17)")
@@ -53,6 +64,11 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    if args.suite == "table":
+        return run_table(args)
+    if args.policy is None or args.out is None:
+        raise InputError("bench lp needs --policy CKPT and --out DIR")
+    args.episodes = 100 if args.episodes is None else args.episodes
     protocols = [p.strip() for p in args.protocols.split(",") if p.strip()]
     unknown = sorted(set(protocols) - set(BENCH_PROTOCOLS))
     if unknown or not protocols:
@@ -72,4 +88,20 @@ def run(args: argparse.Namespace) -> int:
     for rrd in sorted(args.out.glob("*/rrd/*.rrd")) if args.rrd else []:
         print(f"recording: {rrd.resolve()}")
     print(f"tables: {(args.out / 'results.md').resolve()}  chart: {(args.out / 'results.png').resolve()}")
+    return 0
+
+
+def run_table(args: argparse.Namespace) -> int:
+    if args.config is None:
+        raise InputError("bench table needs --config YAML (one of configs/eval/*.yaml)")
+    if args.episodes is not None and args.episodes < 1:
+        raise InputError("--episodes must be at least 1")
+    from lerobot_lang.bench_tables import load_table
+    from lerobot_lang.bench_tables import run_table as run_spec
+
+    spec = load_table(args.config)
+    out = args.out or Path("outputs") / "tables" / spec.name
+    run_spec(spec, out, args.episodes)
+    print((out / "table.md").read_text())
+    print(f"table: {(out / 'table.md').resolve()}  data: {(out / 'table.json').resolve()}")
     return 0

@@ -2,6 +2,7 @@
 
 from .dtw import DEFAULT_D_TH, dtw_distance, ndtw, sdtw
 from .episode import InteractionResult, from_env_infos
+from .intervals import wilson_interval
 from .lp import (
     FEATURE_ORDER,
     LP_PAPER,
@@ -46,4 +47,5 @@ __all__ = [
     "sdtw",
     "sequential_success_rate",
     "trajectory_mae",
+    "wilson_interval",
 ]

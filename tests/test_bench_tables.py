@@ -1,0 +1,128 @@
+"""`lerobot-lang bench table`: a seed comparison from one config: parsing, intervals, ordering, a tiny end-to-end run."""
+
+from __future__ import annotations
+
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from lerobot_lang.bench_tables import (
+    cell,
+    dataset_folder,
+    load_table,
+    markdown,
+    ordering,
+)
+from lerobot_lang.errors import InputError
+from lerobot_lang.metrics import wilson_interval
+
+REPO = Path(__file__).resolve().parents[1]
+CLI = Path(sys.executable).parent / "lerobot-lang"
+TINY = """
+name: tiny
+title: "a tiny table"
+task: pick
+episodes: 1
+eval_args: [--env.observation_height=32, --env.observation_width=32, --env.episode_length=12]
+datasets:
+  pick_2: {task: pick, episodes: 2, seed: 0, camera_size: 32x32}
+policies:
+  lp: {label: LP, config: configs/train/lp_tabletop_pick.yaml, dataset: pick_2, steps: 2, args: [--batch_size=2, --policy.mc_samples=2]}
+columns:
+  benign: benign
+  push: push
+metrics: [success, recovered, nDTW]
+paper:
+  lp: {benign: 0.98}
+"""
+
+
+def write(tmp_path: Path, text: str) -> Path:
+    path = tmp_path / "table.yaml"
+    path.write_text(text)
+    return path
+
+
+def test_every_shipped_table_config_loads_and_names_existing_train_configs():
+    tables = sorted(p for p in (REPO / "configs" / "eval").glob("*.yaml") if p.name != "lp_tabletop_pick.yaml")
+    assert {p.stem for p in tables} == {"asor_table_5_1", "tfa_push_recovery", "deb_fcvn_lp", "rvlnbert_vs_lp",
+                                        "a2c_finetune", "ers_table_3_1"}
+    for path in tables:
+        spec = load_table(path)
+        for recipe in spec.policies.values():
+            assert recipe.config is None or (REPO / recipe.config).is_file(), (path, recipe.config)
+        budgets = {r.minutes for r in spec.policies.values() if r.a2c is None}
+        assert budgets <= {45.0}, (path, budgets)  # issue 16: the same budget for every row, <= 45 CPU-minutes
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("name: x\npolicies: {}\ncolumns: {a: benign}\n", "field 'policies' must be a non-empty mapping"),
+    (TINY.replace("benign: benign", "benign: storm"), "field 'columns.benign' must be a bench protocol"),
+    (TINY.replace("steps: 2", "steps: -1"), "field 'policies.lp.steps' must be a positive integer"),
+    (TINY.replace("steps: 2,", "steps: 2, minutes: 3,"), "needs exactly one of 'steps' or 'minutes'"),
+    (TINY.replace("dataset: pick_2,", "dataset: pick_9,"), "field 'policies.lp.dataset' names no dataset"),
+    (TINY.replace("metrics: [success", "metrics: [speed"), "field 'metrics' must list"),
+    (TINY + "order: [lp, act]\n", "field 'order' names no policy"),
+    (TINY + "colour: red\n", "unknown field(s) ['colour']"),
+    ("a: [", "not valid YAML"),
+])
+def test_a_bad_table_config_names_the_file_and_field(tmp_path, text, message):
+    path = write(tmp_path, text)
+    with pytest.raises(InputError, match=r"table\.yaml") as error:
+        load_table(path)
+    assert message in str(error.value)
+
+
+def test_recipes_share_a_build_only_when_they_are_the_same(tmp_path):
+    one = load_table(write(tmp_path, TINY))
+    assert dataset_folder(one, "pick_2") == dataset_folder(load_table(write(tmp_path, TINY.replace(
+        "camera_size: 32x32}", "camera_size: 32x32, workers: 2}"))), "pick_2")  # workers do not change the data
+    assert dataset_folder(one, "pick_2") != dataset_folder(load_table(write(tmp_path, TINY.replace(
+        "seed: 0", "seed: 1"))), "pick_2")
+
+
+def test_a_cell_carries_the_wilson_interval_and_recovery_counts_only_hit_episodes():
+    table = {"episodes": 100, "success": 0.3, "recovered": 0.5, "disturbed": 0.2, "nDTW": 0.41}
+    assert cell(table, "success") == {"value": 0.3, "n": 100, **dict(zip(("low", "high"), wilson_interval(30, 100),
+                                                                         strict=True))}
+    recovered = cell(table, "recovered")
+    assert recovered["n"] == 20 and (recovered["low"], recovered["high"]) == wilson_interval(10, 20)
+    assert cell(table, "nDTW") == {"value": 0.41}
+    assert cell({**table, "disturbed": 0.0, "recovered": math.nan}, "recovered") == {"value": math.nan, "n": 0}
+    low, high = wilson_interval(0, 10)
+    assert low == 0.0 and 0.25 < high < 0.35  # not the normal approximation's empty [0, 0]
+
+
+def test_the_ordering_verdict_needs_rising_estimates_and_apart_intervals(tmp_path):
+    spec = load_table(write(tmp_path, TINY.replace("policies:\n", "policies:\n  lp0: {checkpoint: x}\n")
+                            + "order: [lp0, lp]\n"))
+    def cells(a, b):
+        return {"lp0": {c: {"success": cell({"episodes": 100, "success": a}, "success")} for c in spec.columns},
+                "lp": {c: {"success": cell({"episodes": 100, "success": b}, "success")} for c in spec.columns}}
+    assert ordering(spec, cells(0.1, 0.6), "success")["benign"] == {"rises": True, "separated": True}
+    assert ordering(spec, cells(0.40, 0.45), "success")["benign"] == {"rises": True, "separated": False}
+    assert ordering(spec, cells(0.5, 0.2), "success")["push"]["rises"] is False
+
+
+def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):
+    config = write(tmp_path, TINY)
+    out = tmp_path / "tables" / "tiny"
+    cmd = [str(CLI), "bench", "table", "--config", str(config), "--out", str(out)]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-3000:]
+    report = json.loads((out / "table.json").read_text())
+    benign, push = report["cells"]["lp"]["benign"], report["cells"]["lp"]["push"]
+    assert benign["success"]["n"] == 1 and 0.0 <= benign["success"]["low"] <= benign["success"]["high"] <= 1.0
+    assert push["recovered"]["n"] == push["disturbed_episodes"] <= 1
+    assert (tmp_path / "tables" / "data").is_dir() and len(list((tmp_path / "tables" / "data").glob("pick_2-*"))) == 1
+    table = (out / "table.md").read_text()
+    assert table == markdown(report, load_table(config)) and "| LP | " in table and "0.98" in table
+    # a second run keeps the dataset, the checkpoint and the scored row
+    stamp = (out / "eval" / "lp" / "results.json").stat().st_mtime
+    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert (out / "eval" / "lp" / "results.json").stat().st_mtime == stamp
