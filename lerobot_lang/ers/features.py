@@ -53,27 +53,31 @@ def path_half_width_limits(points: np.ndarray, target: np.ndarray, polygons: np.
 
     A polygon clipped to the rectangle's length is convex; its vertices are the polygon's corners
     inside the slab 0 <= along <= length plus the edges' crossings of the slab's two lines. Its
-    limit is 0 if those vertices lie on both sides of the centre line, else their smallest |across|.
+    limit is 0 if those vertices lie on both sides of the centre line, else their smallest |across|:
+    the smallest of them when all are above the line, minus the largest when all are below.
     """
     axis = target - points
     length = np.linalg.norm(axis, axis=1)
     u = axis / np.where(length > 0, length, 1.0)[:, None]
-    normal = np.stack([-u[:, 1], u[:, 0]], axis=1)
     rel = polygons[None] - points[:, None, None]  # (k, n, m, 2)
     along = rel[..., 0] * u[:, None, None, 0] + rel[..., 1] * u[:, None, None, 1]
-    across = rel[..., 0] * normal[:, None, None, 0] + rel[..., 1] * normal[:, None, None, 1]
+    across = rel[..., 1] * u[:, None, None, 0] - rel[..., 0] * u[:, None, None, 1]  # along the normal (-u_y, u_x)
     length = length[:, None, None]
-    candidates = [np.where((along >= 0) & (along <= length), across, np.nan)]
+    in_slab = (along >= 0) & (along <= length)
+    highest = np.where(in_slab, across, -np.inf).max(axis=2)  # (k, n) over the clipped polygon's vertices
+    lowest = np.where(in_slab, across, np.inf).min(axis=2)
     a1, c1 = np.roll(along, -1, axis=2), np.roll(across, -1, axis=2)
-    for line in (0.0 * length, length):
-        with np.errstate(divide="ignore", invalid="ignore"):
-            t = (line - along) / (a1 - along)
-        hit = (t >= 0) & (t <= 1) & (a1 != along)
-        candidates.append(np.where(hit, across + t * (c1 - across), np.nan))
-    v = np.concatenate(candidates, axis=2)  # (k, n, 3m)
-    valid = ~np.isnan(v)
-    crosses = (np.max(np.where(valid, v, -np.inf), axis=2) >= 0) & (np.min(np.where(valid, v, np.inf), axis=2) <= 0)
-    smallest = np.min(np.where(valid, np.abs(v), np.inf), axis=2)
+    step = a1 - along
+    moving = step != 0
+    safe_step = np.where(moving, step, 1.0)
+    for line in (0.0, length):
+        t = (line - along) / safe_step
+        crossing = across + t * (c1 - across)
+        hit = moving & (t >= 0) & (t <= 1)
+        highest = np.maximum(highest, np.where(hit, crossing, -np.inf).max(axis=2))
+        lowest = np.minimum(lowest, np.where(hit, crossing, np.inf).min(axis=2))
+    crosses = (highest >= 0) & (lowest <= 0)
+    smallest = np.where(lowest > 0, lowest, -highest)  # inf when the polygon misses the slab
     return np.min(np.where(crosses, 0.0, smallest), axis=1)
 
 
