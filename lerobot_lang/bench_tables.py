@@ -354,18 +354,30 @@ def ordering(spec: TableSpec, cells: dict, metric: str) -> dict[str, dict]:
     return result
 
 
-def run_table(spec: TableSpec, out: Path, episodes: int | None = None, data_root: Path | None = None) -> dict:
+def run_table(spec: TableSpec, out: Path, episodes: int | None = None, data_root: Path | None = None,
+              rows: list[str] | None = None) -> dict | None:
     """Build (under ``data_root``, default ``out/../data``, shared by tables), train, score and tabulate
-    ``spec`` under ``out``; returns what ``table.json`` holds."""
+    ``spec`` under ``out``; returns what ``table.json`` holds. With ``rows``, only those rows (and the
+    rows they fine-tune) are trained and scored, e.g. one per core or machine, and no table is written
+    (None); a later run without ``rows`` reuses them."""
     if spec.ers is not None:
         return run_ers_table(spec, out)
     from tqdm import tqdm
 
+    unknown = sorted(set(rows or []) - set(spec.policies))
+    if unknown:
+        raise InputError(f"--rows: {unknown} not in {spec.source} (rows: {', '.join(spec.policies)})")
+    wanted = _with_dependencies(spec, rows) if rows else list(spec.policies)
     episodes = episodes or spec.episodes
     datasets = ensure_datasets(spec, data_root or out.parent / "data")
     checkpoints: dict[str, Path] = {}
-    for name, recipe in tqdm(_a2c_last(spec.policies), desc="policies", unit="policy"):
+    for name, recipe in tqdm([item for item in _a2c_last(spec.policies) if item[0] in wanted], desc="policies",
+                             unit="policy"):
         checkpoints[name] = ensure_policy(recipe, datasets, checkpoints, out / "train")
+    if rows:
+        for name in tqdm(rows, desc="scoring", unit="policy"):
+            score_policy(spec, name, checkpoints[name], out / "eval" / name, episodes)
+        return None
     cells: dict[str, dict] = {}
     for name in tqdm(spec.policies, desc="scoring", unit="policy"):
         tables = score_policy(spec, name, checkpoints[name], out / "eval" / name, episodes)
@@ -378,6 +390,11 @@ def run_table(spec: TableSpec, out: Path, episodes: int | None = None, data_root
               "cells": cells, "paper": spec.paper, "ordering": ordering(spec, cells, spec.metrics[0])}
     write_table(report, out, spec)
     return report
+
+
+def _with_dependencies(spec: TableSpec, rows: list[str]) -> list[str]:
+    """``rows`` and the rows their A2C recipes fine-tune."""
+    return sorted({*rows, *(spec.policies[r].a2c["policy"] for r in rows if spec.policies[r].a2c is not None)})
 
 
 def _a2c_last(policies: dict[str, PolicyRecipe]) -> list[tuple[str, PolicyRecipe]]:

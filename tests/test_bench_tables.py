@@ -121,8 +121,11 @@ def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):
     assert (tmp_path / "tables" / "data").is_dir() and len(list((tmp_path / "tables" / "data").glob("pick_2-*"))) == 1
     table = (out / "table.md").read_text()
     assert table == markdown(report, load_table(config)) and "| LP | " in table and "0.98" in table
-    # a second run keeps the dataset, the checkpoint and the scored row
+    # a second run (here one row of it, as on a second core) keeps the dataset, the checkpoint and the scored row
     stamp = (out / "eval" / "lp" / "results.json").stat().st_mtime
-    again = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=REPO)
+    again = subprocess.run([*cmd, "--rows", "lp"], capture_output=True, text=True, timeout=600, cwd=REPO)
     assert again.returncode == 0, again.stderr[-3000:]
+    assert "rows lp trained and scored" in again.stdout
     assert (out / "eval" / "lp" / "results.json").stat().st_mtime == stamp
+    wrong = subprocess.run([*cmd, "--rows", "act"], capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert wrong.returncode == 2 and "--rows: ['act'] not in" in wrong.stderr

@@ -42,6 +42,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--policy", type=Path, metavar="CKPT", help="lp: a pretrained_model folder")
     parser.add_argument("--config", type=Path, metavar="YAML",
                         help="table: a table config, e.g. configs/eval/asor_table_5_1.yaml")
+    parser.add_argument("--rows", default=None, metavar="NAMES",
+                        help="table: train and score only these comma-separated rows (e.g. one per core or "
+                        "machine); a later run without --rows reuses them and writes the table")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="where results and eval runs go (lp: required; table: default outputs/tables/<name>)")
     parser.add_argument("--protocols", default=",".join(DEFAULT_BENCH_PROTOCOLS),
@@ -101,7 +104,10 @@ def run_table(args: argparse.Namespace) -> int:
 
     spec = load_table(args.config)
     out = args.out or Path("outputs") / "tables" / spec.name
-    run_spec(spec, out, args.episodes)
+    rows = [r.strip() for r in args.rows.split(",") if r.strip()] if args.rows else None
+    if run_spec(spec, out, args.episodes, rows=rows) is None:
+        print(f"rows {', '.join(rows)} trained and scored under {out.resolve()}; run without --rows for the table")
+        return 0
     print((out / "table.md").read_text())
     print(f"table: {(out / 'table.md').resolve()}  data: {(out / 'table.json').resolve()}")
     return 0

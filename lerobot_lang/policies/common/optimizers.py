@@ -1,9 +1,9 @@
 """Adam and AdamW with torch's fused kernel, as lerobot optimizer presets (``--optimizer.type``).
 
 lerobot's ``adam`` / ``adamw`` build ``torch.optim.Adam(W)`` with torch's default implementation,
-which on the CPU is a Python loop over the parameter tensors: 7-9 ms a step for the VAE-GAN CPU
-presets' 1.5 M parameters in 68-92 tensors, against 1.6-2.0 ms fused (``benchmarks/RESULTS.md``,
-issue 15 samples/s). The update is the same algorithm; every policy type of ours returns these
+which on the CPU is a Python loop over the parameter tensors: 6-14 ms a step for our CPU presets
+(0.2-1.5 M parameters in 54-110 tensors), against 1.3-4.0 ms fused
+(``benchmarks/optimizer_step_time.py``; ``benchmarks/RESULTS.md``, issue 15). The update is the same algorithm; every policy type of ours returns these
 presets from ``get_optimizer_preset``. ``--optimizer.fused=false`` restores the loop (e.g. on a
 device torch has no fused kernel for).
 """
