@@ -457,15 +457,16 @@ def run_ers_table(spec: TableSpec, out: Path) -> dict:
         _run([*ers, "generate", "--out", str(out / split), "--scenes", str(scenes), "--seed", str(seed),
               "--workers", str(e["workers"]), "--approach-frame", str(e["approach_frame"]), "--cache", str(cache)],
              out / "logs" / f"generate_{split}.log", f"ers generate ({split})")
-    model = out / "model.skops"
+    model = out / f"model_trees{e['trees']}_leaf{e['leaf']}.skops"  # a changed forest is a new model
     if not model.is_file():
         _run([*ers, "train", "--data", str(out / "train"), "--min-samples-leaf", str(e["leaf"]), "--trees",
               str(e["trees"]), "--out", str(model)], out / "logs" / "train.log", "ers train")
-    _run([*ers, "evaluate", "--data", str(out / "test"), "--model", str(model), "--out", str(out / "eval")],
+    evaluation = out / f"eval_{model.stem}"
+    _run([*ers, "evaluate", "--data", str(out / "test"), "--model", str(model), "--out", str(evaluation)],
          out / "logs" / "evaluate.log", "ers evaluate")
     report = {"table": spec.name, "title": spec.title, "config": str(spec.source), "ers": e, "paper": spec.paper,
-              "evaluation": json.loads((out / "eval" / "report.json").read_text())}
+              "evaluation": json.loads((evaluation / "report.json").read_text())}
     (out / "table.json").write_text(json.dumps(report, indent=1, default=float))
     (out / "table.md").write_text(f"**{spec.title}**: `lerobot-lang bench table --config {spec.source}`\n\n"
-                                  + (out / "eval" / "table.md").read_text())
+                                  + (evaluation / "table.md").read_text())
     return report
