@@ -29,6 +29,8 @@ def test_every_type_trains_with_a_fused_optimizer_of_its_own_settings(config_cla
     optimizer = preset.build([torch.nn.Parameter(torch.zeros(3))])
     assert optimizer.defaults["fused"] is True
     assert optimizer.defaults["lr"] == config.optimizer_lr
+    config.optimizer_fused = False  # --policy.optimizer_fused=false: torch's loop
+    assert config.get_optimizer_preset().build([torch.nn.Parameter(torch.zeros(3))]).defaults["fused"] is False
 
 
 def test_the_fused_preset_round_trips_through_lerobots_config_parser():

@@ -137,6 +137,8 @@ class FCVNConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """Adam learning rate (not stated by the paper)."""
     optimizer_grad_clip_norm: float = 10.0
     """Gradient clipping of lerobot's training loop."""
+    optimizer_fused: bool = True
+    """Torch's fused Adam kernel (``common.optimizers``); false: torch's per-tensor loop (same update)."""
 
     def __post_init__(self):
         super().__post_init__()
@@ -154,7 +156,7 @@ class FCVNConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
             raise ValueError(f"image_size must be >= {low} ({self.backbone} downsamples {low}x), got {self.image_size}")
 
     def get_optimizer_preset(self) -> FusedAdamConfig:
-        return FusedAdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm)
+        return FusedAdamConfig(lr=self.optimizer_lr, grad_clip_norm=self.optimizer_grad_clip_norm, fused=self.optimizer_fused)
 
     def get_scheduler_preset(self) -> None:
         return None

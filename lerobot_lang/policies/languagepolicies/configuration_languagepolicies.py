@@ -170,6 +170,8 @@ class LanguagePoliciesConfig(PreTrainedConfig):
     """Keras' Adam epsilon."""
     optimizer_grad_clip_norm: float = 0.0
     """0 disables clipping, as LP."""
+    optimizer_fused: bool = True
+    """Torch's fused Adam kernel (``common.optimizers``); false: torch's per-tensor loop (same update)."""
 
     def __post_init__(self):
         super().__post_init__()
@@ -194,6 +196,7 @@ class LanguagePoliciesConfig(PreTrainedConfig):
             betas=self.optimizer_betas,
             eps=self.optimizer_eps,
             grad_clip_norm=self.optimizer_grad_clip_norm,
+            fused=self.optimizer_fused,
         )
 
     def get_scheduler_preset(self) -> None:

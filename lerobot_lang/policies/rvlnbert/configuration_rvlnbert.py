@@ -113,6 +113,8 @@ class RVLNBertConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """AdamW weight decay."""
     optimizer_grad_clip_norm: float = 10.0
     """Gradient clipping of lerobot's training loop."""
+    optimizer_fused: bool = True
+    """Torch's fused AdamW kernel (``common.optimizers``); false: torch's per-tensor loop (same update)."""
     min_norm_range: float = 0.05
     """Min-max ranges narrower than this are widened (LP's processor rule)."""
 
@@ -127,7 +129,7 @@ class RVLNBertConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
 
     def get_optimizer_preset(self) -> FusedAdamWConfig:
         return FusedAdamWConfig(lr=self.optimizer_lr, weight_decay=self.optimizer_weight_decay,
-                           grad_clip_norm=self.optimizer_grad_clip_norm)
+                           grad_clip_norm=self.optimizer_grad_clip_norm, fused=self.optimizer_fused)
 
     def get_scheduler_preset(self) -> None:
         return None

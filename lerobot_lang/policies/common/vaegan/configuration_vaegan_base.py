@@ -150,6 +150,8 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     """lerobot's gradient clipping of the G/E/motor step (0 disables). One norm covers E, G and the
     motor net; at 10 the MDN's gradient (norm 57-96 in a first run) scaled the visual nets' share
     down 6-10x, so the default leaves room above the usual norm."""
+    optimizer_fused: bool = True
+    """Torch's fused Adam kernel (``common.optimizers``); false: torch's per-tensor loop (same update); D's Adam follows it."""
     discriminator_lr: float = 1e-4
     """Learning rate of the discriminator's private Adam (stepped inside ``forward``)."""
 
@@ -179,7 +181,7 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
 
     def get_optimizer_preset(self) -> FusedAdamConfig:
         return FusedAdamConfig(lr=self.optimizer_lr, betas=self.optimizer_betas, weight_decay=self.optimizer_weight_decay,
-                          grad_clip_norm=self.optimizer_grad_clip_norm)
+                          grad_clip_norm=self.optimizer_grad_clip_norm, fused=self.optimizer_fused)
 
     def get_scheduler_preset(self) -> None:
         return None

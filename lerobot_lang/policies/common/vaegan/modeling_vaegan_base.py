@@ -362,7 +362,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
             copy_from_main_process([*self.discriminator.parameters(), *self.discriminator.buffers()])
             self._discriminator_optimizer = torch.optim.Adam(
                 self.discriminator.parameters(), lr=self.config.discriminator_lr, betas=self.config.optimizer_betas,
-                weight_decay=self.config.optimizer_weight_decay, fused=True)  # as the main optimizer (common.optimizers)
+                weight_decay=self.config.optimizer_weight_decay, fused=self.config.optimizer_fused)
         return self._discriminator_optimizer
 
     def _discriminator_step(self, visual: VisualPass, labels: tuple[torch.Tensor, torch.Tensor]) -> float:
