@@ -145,7 +145,8 @@ def test_help_lists_every_command():
                             text=True, timeout=60, check=True)
     listed = re.findall(r"^    (\S+)\s", result.stdout, flags=re.MULTILINE)
     assert listed == list(COMMAND_MODULES)
-    assert {"demo", "build", "augment", "check", "repair", "push", "viz", "bench", "a2c", "dagger", "ers"} == set(listed)
+    assert {"demo", "build", "augment", "check", "repair", "push", "viz", "bench", "a2c", "dagger", "ers",
+            "detect"} == set(listed)
     assert sorted(p.stem for p in (REPO / "lerobot_lang" / "cli").glob("*.py")
                   if p.stem not in ("__init__", "parsing") and not p.stem.startswith("build_")) == sorted(listed)
 

@@ -18,7 +18,8 @@ from lerobot_lang.cli.parsing import OneLineErrorParser
 from lerobot_lang.errors import Failure, InputError
 
 PROG = "lerobot-lang"
-COMMAND_MODULES = ("demo", "build", "augment", "check", "repair", "push", "viz", "bench", "a2c", "dagger", "ers")
+COMMAND_MODULES = ("demo", "build", "augment", "check", "repair", "push", "viz", "bench", "a2c", "dagger", "ers",
+                   "detect")
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -1,0 +1,106 @@
+"""``lerobot-lang detect``: LanguagePolicies' detector, trained on sim renders (:mod:`lerobot_lang.detect`)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from lerobot_lang.cli.parsing import parse_camera_size, require_at_least
+from lerobot_lang.errors import InputError
+
+DESCRIPTION = """LanguagePolicies' detector (issue 18): a small heat-map detector (CenterNet-style) that
+writes LP's 6x5 detection rows [class_id, ymin, xmin, ymax, xmax] from one camera frame.
+
+  train  on any LeRobot dataset with a camera and observation.objects (every `build sim` dataset:
+         the oracle's rows are the labels); writes MODEL/model.safetensors and MODEL/config.json
+  eval   on unseen lang_tabletop scenes (eval seeds 100000..) under bench protocols: accuracy as
+         LP's seed counts it (class right and IoU >= 0.5), per-class precision / recall / AP and
+         mAP@0.5, and the latency per frame on one core; writes OUT/report.{json,md}"""
+EXAMPLES = """examples:
+  lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/pick_128 --camera-size 128x128
+  lerobot-lang detect train --root data/pick_128 --out outputs/detector --minutes 30
+  lerobot-lang detect eval --model outputs/detector --out outputs/detector/eval --scenes 1000 --protocols benign,illumination
+"""
+
+
+def add_parser(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("detect", help="LanguagePolicies' detector: train it on sim renders, score it",
+                                 description=DESCRIPTION, epilog=EXAMPLES,
+                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    steps = parser.add_subparsers(dest="step", required=True, metavar="STEP")
+    train = steps.add_parser("train", help="train the detector on a dataset's frames and detection rows",
+                             description="Train the heat-map detector on a LeRobot dataset with a camera and "
+                             "observation.objects.", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    train.add_argument("--root", type=Path, required=True, help="the dataset (camera + observation.objects)")
+    train.add_argument("--out", type=Path, required=True, help="the detector folder to write (replaced atomically)")
+    train.add_argument("--steps", type=int, default=3000, help="optimizer steps (default 3000)")
+    train.add_argument("--minutes", type=float, default=None, help="stop and save after this much wall time")
+    train.add_argument("--batch-size", type=int, default=32, help="frames a step (default 32)")
+    train.add_argument("--lr", type=float, default=2e-3, help="Adam learning rate, cosine-decayed (default 2e-3)")
+    train.add_argument("--frame-stride", type=int, default=4,
+                       help="train on every k-th frame of each episode (default 4)")
+    train.add_argument("--image-size", type=parse_camera_size, default=None, metavar="HxW",
+                       help="the network's input size (default: the dataset's camera size)")
+    train.add_argument("--camera-key", default="observation.images.top", help="the camera the rows describe")
+    train.add_argument("--seed", type=int, default=0, help="batches and augmentations (default 0)")
+    train.set_defaults(run=run_train)
+    evaluate = steps.add_parser("eval", help="score a detector on unseen sim scenes", epilog=EXAMPLES,
+                                formatter_class=argparse.RawDescriptionHelpFormatter)
+    evaluate.add_argument("--model", type=Path, required=True, help="a folder written by detect train")
+    evaluate.add_argument("--out", type=Path, required=True, help="where report.json and report.md go")
+    evaluate.add_argument("--scenes", type=int, default=1000, help="unseen scenes per protocol (default 1000)")
+    evaluate.add_argument("--protocols", default="benign,illumination",
+                          help="comma-separated bench protocols (default benign,illumination)")
+    evaluate.add_argument("--camera-size", type=parse_camera_size, default=None, metavar="HxW",
+                          help="the env camera (default: the detector's input size)")
+    evaluate.set_defaults(run=run_eval)
+
+
+def run_train(args: argparse.Namespace) -> int:
+    require_at_least(args, steps=1, batch_size=1, frame_stride=1)
+    if args.minutes is not None and args.minutes <= 0:
+        raise InputError("--minutes must be positive")
+    if not (args.root / "meta" / "info.json").is_file():
+        raise InputError(f"{args.root}: not a LeRobot dataset (no meta/info.json)")
+    from lerobot_lang.detect.model import DetectorConfig
+    from lerobot_lang.detect.training import TrainingSettings, train_detector
+
+    settings = TrainingSettings(steps=args.steps, minutes=args.minutes, batch_size=args.batch_size, lr=args.lr,
+                                frame_stride=args.frame_stride, seed=args.seed, camera_key=args.camera_key)
+    config = DetectorConfig(image_size=args.image_size) if args.image_size else None
+    summary = train_detector(args.root, args.out, settings, config)
+    print(f"trained {summary['steps']} steps on {summary['frames']} frames in {summary['seconds']} s "
+          f"({summary['samples_per_s']} frames/s), loss {summary['final_loss']:.3f} -> {args.out.resolve()}")
+    return 0
+
+
+def run_eval(args: argparse.Namespace) -> int:
+    from lerobot_lang.tasks import BENCH_PROTOCOLS
+
+    require_at_least(args, scenes=1)
+    protocols = [p.strip() for p in args.protocols.split(",") if p.strip()]
+    unknown = sorted(set(protocols) - set(BENCH_PROTOCOLS))
+    if unknown or not protocols:
+        raise InputError(f"unknown protocol(s) {unknown or protocols}; choose from {', '.join(BENCH_PROTOCOLS)}")
+    from lerobot_lang.detect.evaluation import latency_ms, scene_frames, score_detector
+    from lerobot_lang.detect.model import load_detector
+
+    model = load_detector(args.model)
+    camera = tuple(args.camera_size or model.config.image_size)
+    report = {"model": str(args.model), "camera_size": list(camera), "protocols": {}}
+    for protocol in protocols:
+        frames, rows = scene_frames(args.scenes, protocol, camera)
+        report["protocols"][protocol] = score_detector(model, frames, rows)
+    report["latency_ms"] = latency_ms(model, frames[0])
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "report.json").write_text(json.dumps(report, indent=1))
+    lines = [f"detector `{args.model}`, {args.scenes} unseen scenes per protocol, camera {camera[0]}x{camera[1]}, "
+             f"{report['latency_ms']:.1f} ms a frame (one core)", "",
+             "| protocol | objects | accuracy (class + IoU >= 0.5) | mAP@0.5 |", "|---|---:|---:|---:|"]
+    for protocol, r in report["protocols"].items():
+        lines.append(f"| {protocol} | {r['objects']} | {r['accuracy']:.3f} | {r['mAP50']:.3f} |")
+        print(f"{protocol:>12}: accuracy {r['accuracy']:.3f}  mAP@0.5 {r['mAP50']:.3f}  ({r['objects']} objects)")
+    (args.out / "report.md").write_text("\n".join(lines) + "\n")
+    print(f"latency {report['latency_ms']:.1f} ms a frame; report: {(args.out / 'report.md').resolve()}")
+    return 0
