@@ -16,6 +16,7 @@ from lerobot_lang.detect.model import (
     HeatmapDetector,
     decode,
     load_detector,
+    save_detector,
 )
 from lerobot_lang.detect.training import (
     TrainingSettings,
@@ -117,3 +118,36 @@ def test_detect_rejects_bad_input_in_one_line(tmp_path):
                            "unknown protocol")):
         result = subprocess.run([str(CLI), "detect", *argv], capture_output=True, text=True, timeout=120)
         assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_annotate_adds_the_rows_to_a_camera_only_dataset_and_it_checks(tmp_path):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_lang.policies.common.constants import OBS_OBJECTS
+
+    root = tmp_path / "camera_only"
+    features = {"observation.state": {"dtype": "float32", "shape": (3,), "names": ["a", "b", "c"]},
+                "action": {"dtype": "float32", "shape": (3,), "names": ["a", "b", "c"]},
+                "observation.images.top": {"dtype": "video", "shape": (64, 64, 3), "names": ["height", "width", "channels"]}}
+    dataset = LeRobotDataset.create(repo_id="local/camera_only", fps=10, features=features, root=root, use_videos=True)
+    for seed in (1, 2):
+        frame = sim_rows(seed)[0]
+        for _ in range(3):
+            dataset.add_frame({"observation.state": np.zeros(3, np.float32), "action": np.zeros(3, np.float32),
+                               "observation.images.top": frame, "task": "pick up the red cup"})
+        dataset.save_episode()
+    dataset.finalize()
+    save_detector(HeatmapDetector(DetectorConfig(image_size=(64, 64), score_threshold=0.0)).eval(), tmp_path / "det")
+    out = tmp_path / "annotated"
+    result = subprocess.run([str(CLI), "detect", "annotate", "--root", str(root), "--model", str(tmp_path / "det"),
+                             "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert result.returncode == 0, result.stderr[-3000:]
+    copy = LeRobotDataset("local/annotated", root=out, video_backend="pyav")
+    assert tuple(copy.meta.features[OBS_OBJECTS]["shape"]) == (30,) and copy.meta.total_frames == 6
+    rows = copy[0][OBS_OBJECTS].reshape(6, 5)
+    assert (rows[:, 0] >= 0).all() and (rows[:, 1:] >= 0).all() and (rows[:, 1:] <= 1).all()
+    checked = subprocess.run([str(CLI), "check", "--root", str(out)], capture_output=True, text=True, timeout=600)
+    assert checked.returncode == 0, checked.stdout[-2000:] + checked.stderr[-2000:]
+    again = subprocess.run([str(CLI), "detect", "annotate", "--root", str(out), "--model", str(tmp_path / "det"),
+                            "--out", str(tmp_path / "twice")], capture_output=True, text=True, timeout=600)
+    assert again.returncode == 2 and "--replace" in again.stderr and not (tmp_path / "twice").exists()

@@ -16,11 +16,15 @@ writes LP's 6x5 detection rows [class_id, ymin, xmin, ymax, xmax] from one camer
          the oracle's rows are the labels); writes MODEL/model.safetensors and MODEL/config.json
   eval   on unseen lang_tabletop scenes (eval seeds 100000..) under bench protocols: accuracy as
          LP's seed counts it (class right and IoU >= 0.5), per-class precision / recall / AP and
-         mAP@0.5, and the latency per frame on one core; writes OUT/report.{json,md}"""
+         mAP@0.5, and the latency per frame on one core; writes OUT/report.{json,md}
+  annotate  a copy of any LeRobot dataset with a camera, with the detector's rows as
+         observation.objects (lerobot's modify_features; checked, then renamed into place), so LP and
+         FCVN-attention train on a camera-only dataset"""
 EXAMPLES = """examples:
   lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/pick_128 --camera-size 128x128
   lerobot-lang detect train --root data/pick_128 --out outputs/detector --minutes 30
   lerobot-lang detect eval --model outputs/detector --out outputs/detector/eval --scenes 1000 --protocols benign,illumination
+  lerobot-lang detect annotate --root data/my_camera_set --model outputs/detector --out data/my_camera_set_rows
 """
 
 
@@ -55,6 +59,16 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     evaluate.add_argument("--camera-size", type=parse_camera_size, default=None, metavar="HxW",
                           help="the env camera (default: the detector's input size)")
     evaluate.set_defaults(run=run_eval)
+    annotate = steps.add_parser("annotate", help="copy a dataset with the detector's rows as observation.objects",
+                                epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
+    annotate.add_argument("--root", type=Path, required=True, help="any LeRobot dataset with a camera")
+    annotate.add_argument("--model", type=Path, required=True, help="a folder written by detect train")
+    annotate.add_argument("--out", type=Path, required=True, help="the annotated copy to write")
+    annotate.add_argument("--camera-key", default="observation.images.top", help="the camera to detect in")
+    annotate.add_argument("--replace", action="store_true",
+                          help="the dataset has observation.objects already (e.g. the sim's oracle): replace it")
+    annotate.add_argument("--overwrite", action="store_true", help="replace --out if it is a dataset")
+    annotate.set_defaults(run=run_annotate)
 
 
 def run_train(args: argparse.Namespace) -> int:
@@ -103,4 +117,12 @@ def run_eval(args: argparse.Namespace) -> int:
         print(f"{protocol:>12}: accuracy {r['accuracy']:.3f}  mAP@0.5 {r['mAP50']:.3f}  ({r['objects']} objects)")
     (args.out / "report.md").write_text("\n".join(lines) + "\n")
     print(f"latency {report['latency_ms']:.1f} ms a frame; report: {(args.out / 'report.md').resolve()}")
+    return 0
+
+
+def run_annotate(args: argparse.Namespace) -> int:
+    from lerobot_lang.detect.annotate import annotate
+
+    out = annotate(args.root, args.model, args.out, args.camera_key, args.replace, args.overwrite)
+    print(f"annotated {args.root} with {args.model}'s rows -> {out}")
     return 0
