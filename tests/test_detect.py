@@ -151,3 +151,23 @@ def test_annotate_adds_the_rows_to_a_camera_only_dataset_and_it_checks(tmp_path)
     again = subprocess.run([str(CLI), "detect", "annotate", "--root", str(out), "--model", str(tmp_path / "det"),
                             "--out", str(tmp_path / "twice")], capture_output=True, text=True, timeout=600)
     assert again.returncode == 2 and "--replace" in again.stderr and not (tmp_path / "twice").exists()
+
+
+def test_the_env_with_a_detector_passes_check_env_and_reads_its_rows(tmp_path):
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env
+
+    from lerobot_lang.envs import GYM_ID
+    from lerobot_lang.envs.configs import LangTabletopEnvConfig
+
+    save_detector(HeatmapDetector(DetectorConfig(image_size=(64, 64), score_threshold=0.0)).eval(), tmp_path / "det")
+    config = LangTabletopEnvConfig(task="pick", observation_height=64, observation_width=64, detector=str(tmp_path / "det"))
+    env = gym.make(GYM_ID, **{k: v for k, v in config.gym_kwargs.items() if k != "max_episode_steps"})
+    check_env(env.unwrapped, skip_render_check=False)
+    obs, _ = env.reset(seed=4)
+    expected = load_detector(tmp_path / "det").detect(torch.from_numpy(obs["pixels"]["top"][None]))[0].reshape(-1)
+    assert np.array_equal(obs["objects"], expected.numpy()) and obs["objects"].dtype == np.float32
+    assert not np.array_equal(obs["objects"], env.unwrapped.sim.detections("top").reshape(-1))  # not the oracle's
+    env.close()
+    with pytest.raises(ValueError, match="--env.detector must be 'oracle' or a folder"):
+        LangTabletopEnvConfig(detector=str(tmp_path))

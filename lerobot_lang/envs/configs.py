@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
@@ -64,12 +65,18 @@ class LangTabletopEnvConfig(EnvConfig):
     task-spec entry, ``lerobot_lang.sidecar.read_episode_entries``), so that ``--seed=0
     --eval.n_episodes=n`` runs a policy on exactly its training scenes (``benchmarks/memorise_replay.sh``).
     None: the scene of seed k."""
+    detector: str = "oracle"
+    """Where ``observation.objects`` comes from: "oracle" (the scene's exact rows) or a folder written by
+    ``lerobot-lang detect train``, run on the top camera's frame each step (LP from pixels, issue 18)."""
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
     def __post_init__(self):
         if self.task not in TASKS:
             raise ValueError(f"--env.task must be one of {TASKS}, got {self.task!r}")
+        if self.detector != "oracle" and not (Path(self.detector) / "model.safetensors").is_file():
+            raise ValueError(f"--env.detector must be 'oracle' or a folder written by lerobot-lang detect train, "
+                             f"got {self.detector!r}")
         self.protocol  # validates the protocol fields
         shape = (self.observation_height, self.observation_width, 3)
         self.features = {
@@ -111,4 +118,5 @@ class LangTabletopEnvConfig(EnvConfig):
             "record_rollouts": self.record_rollouts,
             "max_episode_steps": self.episode_length or MAX_EPISODE_STEPS[self.task],
             "scene_seeds": self.scene_seeds,
+            "detector": None if self.detector == "oracle" else self.detector,
         }

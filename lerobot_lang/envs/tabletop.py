@@ -48,7 +48,7 @@ class LangTabletopEnv(gym.Env):
 
     def __init__(self, task: str = "pick", camera_size=(128, 128), cameras=("top",), protocol: Protocol | dict | None = None,
                  render_mode: str = "rgb_array", terminate_on_success: bool = True, record_dir: str | None = None,
-                 subtask_commands: bool = False, record_rollouts: int = 0, scene_seeds=None):
+                 subtask_commands: bool = False, record_rollouts: int = 0, scene_seeds=None, detector: str | None = None):
         if task not in TASKS:
             raise ValueError(f"unknown task {task!r}; choose one of {TASKS}")
         self.task = task
@@ -62,6 +62,9 @@ class LangTabletopEnv(gym.Env):
         self.subtask_commands = subtask_commands and task == "pick_pour"
         # Exact scenes to replay (e.g. a dataset's expert seeds): reset(seed=k) builds scene_seeds[k % n].
         self.scene_seeds = tuple(int(s) for s in scene_seeds) if scene_seeds else None
+        # observation.objects: the scene's exact rows, or a trained detector's on the top camera (issue 18)
+        self.detector = detector
+        self._detector_model = None
         h, w = self.camera_size
         self.observation_space = spaces.Dict({
             "pixels": spaces.Dict({c: spaces.Box(0, 255, (h, w, 3), dtype=np.uint8) for c in self.cameras}),
@@ -365,13 +368,24 @@ class LangTabletopEnv(gym.Env):
 
     # ------------------------------------------------------------------------------ outputs
     def _observation(self) -> dict:
-        obs = {
-            "pixels": {c: self.sim.render(c) for c in self.cameras},
-            "agent_pos": self.sim.state(),
-            "objects": self.sim.detections("top").reshape(OBJECTS_SHAPE),
-        }
+        pixels = {c: self.sim.render(c) for c in self.cameras}
+        obs = {"pixels": pixels, "agent_pos": self.sim.state(), "objects": self._detection_rows(pixels.get("top"))}
         self._last_obs = obs
         return obs
+
+    def _detection_rows(self, top: np.ndarray | None) -> np.ndarray:
+        """The (30,) rows of ``observation.objects``: the oracle's, or the detector's on the top camera's
+        frame ``top`` (rendered here when the env does not record that camera)."""
+        if self.detector is None:
+            return self.sim.detections("top").reshape(OBJECTS_SHAPE)
+        import torch
+
+        if self._detector_model is None:
+            from lerobot_lang.detect.model import load_detector
+
+            self._detector_model = load_detector(self.detector)
+        frame = torch.from_numpy(np.ascontiguousarray(top if top is not None else self.sim.render("top"))[None])
+        return self._detector_model.detect(frame)[0].numpy().reshape(OBJECTS_SHAPE).astype(np.float32)
 
     def _info(self, success: bool, balls: tuple[np.ndarray, dict[int, int]]) -> dict:
         s = self.sim
