@@ -33,11 +33,10 @@ datasets:
 policies:
   lp: {label: LP, config: configs/train/lp_tabletop_pick.yaml, dataset: pick_2, steps: 2, args: [--batch_size=2, --policy.mc_samples=2]}
 columns:
-  benign: benign
   push: push
 metrics: [success, recovered, nDTW]
 paper:
-  lp: {benign: 0.98}
+  lp: {push: 0.57}
 """
 
 
@@ -61,7 +60,7 @@ def test_every_shipped_table_config_loads_and_names_existing_train_configs():
 
 @pytest.mark.parametrize(("text", "message"), [
     ("name: x\npolicies: {}\ncolumns: {a: benign}\n", "field 'policies' must be a non-empty mapping"),
-    (TINY.replace("benign: benign", "benign: storm"), "field 'columns.benign' must be a bench protocol"),
+    (TINY.replace("push: push", "push: storm"), "field 'columns.push' must be a bench protocol"),
     (TINY.replace("steps: 2", "steps: -1"), "field 'policies.lp.steps' must be a positive integer"),
     (TINY.replace("steps: 2,", "steps: 2, minutes: 3,"), "needs exactly one of 'steps' or 'minutes'"),
     (TINY.replace("dataset: pick_2,", "dataset: pick_9,"), "field 'policies.lp.dataset' names no dataset"),
@@ -103,8 +102,8 @@ def test_the_ordering_verdict_needs_rising_estimates_and_apart_intervals(tmp_pat
     def cells(a, b):
         return {"lp0": {c: {"success": cell({"episodes": 100, "success": a}, "success")} for c in spec.columns},
                 "lp": {c: {"success": cell({"episodes": 100, "success": b}, "success")} for c in spec.columns}}
-    assert ordering(spec, cells(0.1, 0.6), "success")["benign"] == {"rises": True, "separated": True}
-    assert ordering(spec, cells(0.40, 0.45), "success")["benign"] == {"rises": True, "separated": False}
+    assert ordering(spec, cells(0.1, 0.6), "success")["push"] == {"rises": True, "separated": True}
+    assert ordering(spec, cells(0.40, 0.45), "success")["push"] == {"rises": True, "separated": False}
     assert ordering(spec, cells(0.5, 0.2), "success")["push"]["rises"] is False
 
 
@@ -115,12 +114,12 @@ def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):
     result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
     assert result.returncode == 0, result.stderr[-3000:]
     report = json.loads((out / "table.json").read_text())
-    benign, push = report["cells"]["lp"]["benign"], report["cells"]["lp"]["push"]
-    assert benign["success"]["n"] == 1 and 0.0 <= benign["success"]["low"] <= benign["success"]["high"] <= 1.0
+    push = report["cells"]["lp"]["push"]
+    assert push["success"]["n"] == 1 and 0.0 <= push["success"]["low"] <= push["success"]["high"] <= 1.0
     assert push["recovered"]["n"] == push["disturbed_episodes"] <= 1
     assert (tmp_path / "tables" / "data").is_dir() and len(list((tmp_path / "tables" / "data").glob("pick_2-*"))) == 1
     table = (out / "table.md").read_text()
-    assert table == markdown(report, load_table(config)) and "| LP | " in table and "0.98" in table
+    assert table == markdown(report, load_table(config)) and "| LP | " in table and "0.57" in table
     # a second run (here one row of it, as on a second core) keeps the dataset, the checkpoint and the scored row
     stamp = (out / "eval" / "lp" / "results.json").stat().st_mtime
     again = subprocess.run([*cmd, "--rows", "lp"], capture_output=True, text=True, timeout=600, cwd=REPO)
