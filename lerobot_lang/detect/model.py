@@ -10,8 +10,9 @@ score first; unused rows are zeros, as the oracle's hidden objects.
 
 Why this and not torchvision's detection models: the scene is a fixed camera over a table with
 objects of a known size range, one object per location, and the latency goal is 20 ms a 128² image
-on one core; a two-stage Faster R-CNN with even a small backbone spends that on its region proposals
-alone. Weights and config are a folder (``model.safetensors`` + ``config.json``), loaded with no hub.
+on one core. Measured untrained on one loaded core (``benchmarks/detector_latency.py``, RESULTS.md):
+this net 14 ms a 128² frame, torchvision's ssdlite320_mobilenet_v3_large 74 ms,
+fasterrcnn_mobilenet_v3_large_320_fpn 247 ms, fcos_resnet50_fpn 1,077 ms. Weights and config are a folder (``model.safetensors`` + ``config.json``), loaded with no hub.
 """
 
 from __future__ import annotations
