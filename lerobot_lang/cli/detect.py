@@ -41,7 +41,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--steps", type=int, default=3000, help="optimizer steps (default 3000)")
     train.add_argument("--minutes", type=float, default=None, help="stop and save after this much wall time")
     train.add_argument("--batch-size", type=int, default=32, help="frames a step (default 32)")
-    train.add_argument("--lr", type=float, default=2e-3, help="Adam learning rate, cosine-decayed (default 2e-3)")
+    train.add_argument("--lr", type=float, default=2e-3,
+                       help="Adam learning rate, cosine-decayed over --steps or --minutes, whichever ends first (default 2e-3)")
     train.add_argument("--frame-stride", type=int, default=4,
                        help="train on every k-th frame of each episode (default 4)")
     train.add_argument("--image-size", type=parse_camera_size, default=None, metavar="HxW",

@@ -149,19 +149,24 @@ def train_detector(root: Path, out: Path, settings: TrainingSettings, config: De
     generator = torch.Generator().manual_seed(settings.seed)
     model = HeatmapDetector(config).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=settings.lr, fused=True)
-    schedule = torch.optim.lr_scheduler.LambdaLR(optimizer, lambda s: 0.5 * (1 + math.cos(math.pi * min(1.0, s / settings.steps))))
     start, step, losses = time.perf_counter(), 0, []
+
+    def progress() -> float:  # the share of the run done: of its steps, or of its minutes when that is further
+        done = step / settings.steps
+        if settings.minutes is not None:
+            done = max(done, (time.perf_counter() - start) / (settings.minutes * 60))
+        return min(1.0, done)
+
     bar = tqdm(total=settings.steps, desc="training the detector", unit="step", disable=not progress)
-    while step < settings.steps:
-        if settings.minutes is not None and time.perf_counter() - start > settings.minutes * 60:
-            break
+    while progress() < 1.0:
+        for group in optimizer.param_groups:  # cosine decay over the run, by steps or by the clock
+            group["lr"] = settings.lr * 0.5 * (1 + math.cos(math.pi * progress()))
         pick = torch.randint(len(frames), (settings.batch_size,), generator=generator)
         x, y = augment(frames[pick], rows[pick], settings.colour_jitter, generator)
         terms = detector_loss(model, x, y)
         optimizer.zero_grad(set_to_none=True)
         terms["loss"].backward()
         optimizer.step()
-        schedule.step()
         step += 1
         losses.append(terms["loss"].item())
         bar.update(1)
