@@ -1,4 +1,4 @@
-"""Every policy type's optimizer preset is torch's fused Adam / AdamW, and lerobot's config parser knows it."""
+"""Every policy type's optimizer preset can be torch's fused Adam / AdamW, and lerobot's config parser knows it."""
 
 from __future__ import annotations
 
@@ -23,14 +23,14 @@ TYPES = (AsorEAConfig, AsorIAConfig, FCVNConfig, LanguagePoliciesConfig, RVLNBer
 
 
 @pytest.mark.parametrize("config_class", TYPES, ids=lambda c: c.__name__)
-def test_every_type_trains_with_a_fused_optimizer_of_its_own_settings(config_class):
+def test_every_type_takes_the_fused_optimizer_on_request_with_its_own_settings(config_class):
     config = config_class()
     preset = config.get_optimizer_preset()
     optimizer = preset.build([torch.nn.Parameter(torch.zeros(3))])
-    assert optimizer.defaults["fused"] is True
+    assert optimizer.defaults["fused"] is False  # the default: torch's loop, as lerobot's own presets
     assert optimizer.defaults["lr"] == config.optimizer_lr
-    config.optimizer_fused = False  # --policy.optimizer_fused=false: torch's loop
-    assert config.get_optimizer_preset().build([torch.nn.Parameter(torch.zeros(3))]).defaults["fused"] is False
+    config.optimizer_fused = True  # --policy.optimizer_fused=true: the fused kernel
+    assert config.get_optimizer_preset().build([torch.nn.Parameter(torch.zeros(3))]).defaults["fused"] is True
 
 
 def test_the_fused_preset_round_trips_through_lerobots_config_parser():

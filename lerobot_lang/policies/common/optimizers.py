@@ -3,9 +3,11 @@
 lerobot's ``adam`` / ``adamw`` build ``torch.optim.Adam(W)`` with torch's default implementation,
 which on the CPU is a Python loop over the parameter tensors: 6-14 ms a step for our CPU presets
 (0.2-1.5 M parameters in 54-110 tensors), against 1.3-4.0 ms fused
-(``benchmarks/optimizer_step_time.py``; ``benchmarks/RESULTS.md``, issue 15). The update is the same algorithm; every policy type of ours returns these
-presets from ``get_optimizer_preset``, with ``fused`` from the policy's ``optimizer_fused`` field
-(``--policy.optimizer_fused=false`` restores the loop, e.g. on a device torch has no fused kernel for).
+(``benchmarks/optimizer_step_time.py``; ``benchmarks/RESULTS.md``, issue 15). The update is the same algorithm (equal to float tolerance, not bit for bit); every policy type
+of ours returns these presets from ``get_optimizer_preset``, with ``fused`` from the policy's
+``optimizer_fused`` field: false by default (the loop, bit for bit what lerobot's presets do and what
+every figure in RESULTS.md before 2026-12-23 20:00 trained with), ``--policy.optimizer_fused=true``
+for the kernel.
 """
 
 from __future__ import annotations

@@ -137,8 +137,10 @@ class FCVNConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """Adam learning rate (not stated by the paper)."""
     optimizer_grad_clip_norm: float = 10.0
     """Gradient clipping of lerobot's training loop."""
-    optimizer_fused: bool = True
-    """Torch's fused Adam kernel (``common.optimizers``); false: torch's per-tensor loop (same update)."""
+    optimizer_fused: bool = False
+    """true: torch's fused Adam kernel (``common.optimizers``; 6-14 ms -> 1.3-4 ms a step on the CPU presets, the
+    same update to float tolerance, but not bit for bit: a 2-demo memorise test replayed 1 of 2 with it, 2 of 2 without);
+    false (default): torch's per-tensor loop, as lerobot's presets."""
 
     def __post_init__(self):
         super().__post_init__()

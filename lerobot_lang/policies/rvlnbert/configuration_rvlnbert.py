@@ -113,8 +113,10 @@ class RVLNBertConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     """AdamW weight decay."""
     optimizer_grad_clip_norm: float = 10.0
     """Gradient clipping of lerobot's training loop."""
-    optimizer_fused: bool = True
-    """Torch's fused AdamW kernel (``common.optimizers``); false: torch's per-tensor loop (same update)."""
+    optimizer_fused: bool = False
+    """true: torch's fused AdamW kernel (``common.optimizers``; 6-14 ms -> 1.3-4 ms a step on the CPU presets, the
+    same update to float tolerance, but not bit for bit: a 2-demo memorise test replayed 1 of 2 with it, 2 of 2 without);
+    false (default): torch's per-tensor loop, as lerobot's presets."""
     min_norm_range: float = 0.05
     """Min-max ranges narrower than this are widened (LP's processor rule)."""
 

@@ -150,8 +150,10 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     """lerobot's gradient clipping of the G/E/motor step (0 disables). One norm covers E, G and the
     motor net; at 10 the MDN's gradient (norm 57-96 in a first run) scaled the visual nets' share
     down 6-10x, so the default leaves room above the usual norm."""
-    optimizer_fused: bool = True
-    """Torch's fused Adam kernel (``common.optimizers``); false: torch's per-tensor loop (same update); D's Adam follows it."""
+    optimizer_fused: bool = False
+    """true: torch's fused Adam kernel (``common.optimizers``; 6-14 ms -> 1.3-4 ms a step on the CPU presets, the
+    same update to float tolerance, but not bit for bit: a 2-demo memorise test replayed 1 of 2 with it, 2 of 2 without);
+    false (default): torch's per-tensor loop, as lerobot's presets; D's Adam follows it."""
     discriminator_lr: float = 1e-4
     """Learning rate of the discriminator's private Adam (stepped inside ``forward``)."""
 
