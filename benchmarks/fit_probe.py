@@ -30,7 +30,8 @@ def load_config(path: str, overrides: list[str]):
     from lerobot.utils.import_utils import register_third_party_plugins
 
     register_third_party_plugins()
-    raw = yaml.safe_load(open(path))["policy"]
+    with open(path) as handle:
+        raw = yaml.safe_load(handle)["policy"]
     for item in overrides:
         key, value = item.split("=", 1)
         raw[key.removeprefix("policy.")] = yaml.safe_load(value)

@@ -18,7 +18,7 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
+import matplotlib.pyplot as plt
 
 ARMS = ("a_bc", "b_dart", "c_dagger")
 CURVES = ("a_bc", "b_dart", "c_base")

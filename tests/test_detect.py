@@ -88,7 +88,7 @@ def test_a_tiny_detector_trains_and_round_trips_through_safetensors(tmp_path):
         load_detector(tmp_path)
 
 
-def test_the_score_counts_class_and_iou_as_the_seed():
+def test_the_score_counts_class_and_iou_as_the_seed(monkeypatch):
     truth = np.array([[21, 0.1, 0.1, 0.3, 0.3], [5, 0.5, 0.5, 0.7, 0.7], [0, 0, 0, 0, 0]], dtype=np.float32)
     predicted = np.array([[21, 0.1, 0.1, 0.3, 0.29],   # right class, IoU 0.95
                           [6, 0.5, 0.5, 0.7, 0.7],     # right box, wrong class
@@ -97,14 +97,14 @@ def test_the_score_counts_class_and_iou_as_the_seed():
     assert correct.tolist() == [True, False, False] and hit.tolist() == [True, False]
     assert average_precision(np.array([True, False, True]), np.array([0.9, 0.8, 0.7]), 2) == pytest.approx(0.8333, abs=1e-3)
 
-    class Fixed(HeatmapDetector):  # a "detector" that returns ``predicted`` for every frame
+    class Fixed(HeatmapDetector):  # heads with no heat; the rows come from the patched decode below
         def forward(self, frames):
             heat = torch.full((len(frames), self.config.n_classes, 16, 16), -9.0)
             return heat, torch.zeros(len(frames), 2, 16, 16), torch.zeros(len(frames), 2, 16, 16)
 
-        def detect(self, frames):
-            return torch.tensor(predicted, dtype=torch.float32)[None].repeat(len(frames), 2, 1)[:, :6]
-
+    rows = torch.tensor(predicted, dtype=torch.float32)[None]
+    monkeypatch.setattr("lerobot_lang.detect.evaluation.decode",
+                        lambda heat, *_: torch.cat([rows, torch.zeros(1, 3, 5)], 1).repeat(len(heat), 1, 1))
     report = score_detector(Fixed(DetectorConfig()), np.zeros((2, 64, 64, 3), np.uint8), np.stack([truth.ravel()] * 2))
     assert report["objects"] == 4 and report["accuracy"] == 0.5
     assert report["classes"][21]["recall"] == 1.0 and report["classes"][5]["recall"] == 0.0

@@ -16,7 +16,7 @@ import time
 import numpy as np
 import torch
 
-from lerobot_lang.detect.model import HeatmapDetector
+from lerobot_lang.detect.model import HeatmapDetector, decode
 from lerobot_lang.policies.common.constants import OBJECT_ROW_DIM
 
 EVAL_SEED = 100_000
@@ -90,8 +90,8 @@ def detections_with_scores(model: HeatmapDetector, frames: torch.Tensor) -> tupl
     """Rows (B, K, 5) and each row's heat (B, K) (0 for an empty row)."""
     with torch.no_grad():
         x = frames.permute(0, 3, 1, 2).float() / 255
-        heat, size, offset = model(x)
-        rows = model.detect(x)
+        heat, size, offset = model(x)  # one forward: the rows and their scores from the same heads
+        rows = decode(heat, size, offset, model.config)
         scores = torch.sigmoid(heat).amax(dim=1)  # (B, h, w): the best class's heat of each cell
         h, w = scores.shape[-2:]
         cy = ((rows[..., 1] + rows[..., 3]) / 2 * h).long().clamp(0, h - 1)
