@@ -51,8 +51,10 @@ import json
 import math
 import os
 import pickle
+import re
 import shlex
 import time
+import warnings
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -332,12 +334,54 @@ def load_json(path: Path) -> dict:
         text = path.read_bytes()
     except OSError as error:
         raise SourceError(f"{path}: cannot read: {error.strerror}") from error
-    try:
-        data = orjson.loads(text)
-    except orjson.JSONDecodeError:
-        data = _load_json_slowly(path, text)
+    data = _with_image_read_by_numpy(text)
+    if data is None:
+        try:
+            data = orjson.loads(text)
+        except orjson.JSONDecodeError:
+            data = _load_json_slowly(path, text)
     if not isinstance(data, dict):
         raise SourceError(f"{path}: expected a JSON object, got {type(data).__name__}")
+    return data
+
+
+_IMAGE_VALUE = re.compile(rb'"image"\s*:\s*(?=\[)')
+_IMAGE_SKELETON = b"[" + b",".join(
+    [b"[" + b",".join([b"[" + b"," * (IMAGE_SHAPE[2] - 1) + b"]"] * IMAGE_SHAPE[1]) + b"]"] * IMAGE_SHAPE[0]) + b"]"
+"""The brackets and commas of a 320 x 569 x 3 nested list, with the numbers and whitespace left out."""
+
+
+def _with_image_read_by_numpy(text: bytes) -> dict | None:
+    """The file's object, its ``image`` already a uint8-valued int64 array, or None to parse it the ordinary way.
+
+    The image is 546,240 of a file's integers: orjson makes a Python int of each (~80 ms a file) and
+    ``np.asarray`` walks them again (~100 ms), most of the converter's time (issue 17). Here the image's
+    text is cut out and read by numpy (~20 ms) and orjson parses the rest. Only an image that is exactly
+    what LP writes takes this path: the shape's brackets, plain decimal integers 0..255 without leading
+    zeros, one top-level ``image`` key; anything else (floats, signs, another shape, a nested or
+    repeated key, invalid JSON) returns None, and the ordinary parse reads, or words the error about, it."""
+    match = _IMAGE_VALUE.search(text)
+    if match is None:
+        return None
+    start, end = match.end(), text.find(b"]]]", match.end()) + 3
+    span = text[start:end]
+    if end < 3 or span.translate(None, b"0123456789 \t\r\n") != _IMAGE_SKELETON:
+        return None
+    with warnings.catch_warnings():  # numpy warns where the text stops parsing; the count below catches it
+        warnings.simplefilter("ignore", DeprecationWarning)
+        values = np.fromstring(span.translate(None, b"[]"), dtype=np.int64, sep=",")
+    if values.size != math.prod(IMAGE_SHAPE) or values.min() < 0 or values.max() > 255:
+        return None
+    canonical_digits = values.size + np.count_nonzero(values >= 10) + np.count_nonzero(values >= 100)
+    if len(span.translate(None, b"[], \t\r\n")) != canonical_digits:  # a leading zero, or an overflow
+        return None
+    try:
+        data = orjson.loads(text[:start] + b"null" + text[end:])
+    except orjson.JSONDecodeError:
+        return None
+    if not isinstance(data, dict) or "image" not in data or data["image"] is not None:
+        return None
+    data["image"] = values.reshape(IMAGE_SHAPE)
     return data
 
 
@@ -409,7 +453,8 @@ def check_sentence(data: dict, source: SubtaskFile) -> str:
 
 def check_image(data: dict, source: SubtaskFile) -> np.ndarray:
     """LP's BGR image as an RGB uint8 array of ``IMAGE_SHAPE``."""
-    array = _numeric_array(field(data, "image", list, source), "image", source)
+    value = data.get("image")
+    array = value if isinstance(value, np.ndarray) else _numeric_array(field(data, "image", list, source), "image", source)
     if array.shape != IMAGE_SHAPE:
         raise SourceError(f"{source.path}: field 'image' has shape {list(array.shape)}, expected {list(IMAGE_SHAPE)}")
     if not np.isfinite(array).all() or array.min() < 0 or array.max() > 255 or (array != np.round(array)).any():

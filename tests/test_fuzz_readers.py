@@ -130,3 +130,51 @@ def test_the_sentence_parser_parses_or_raises_value_error(sentence):
         return
     assert parsed.action in ("pick", "pour", "pick_pour", "push")
     assert 0 <= parsed.target_index < len(scene) and parsed.bowl_index in (None, *range(len(scene)))
+
+
+IMAGE_HEAD = b'"image": [[[0, 0, 0]'  # the sample's first pixel, as LP's exporter writes it
+
+
+@pytest.mark.parametrize("edit", [
+    b"", b"[[[7, 0, 0]", b"[[[007, 0, 0]", b"[[[0.0, 0, 0]", b"[[[-1, 0, 0]", b"[[[256, 0, 0]",
+    b"[[[18446744073709551621, 0, 0]", b"[[[0 ,0,0]", b"[[[1 2, 0, 0]", b"[[[0, 0]", b"[[[0, 0, 0, 0]",
+    b"[[[, 0, 0]", b"[[[\n0,\t0, 0]",
+])
+@pytest.mark.parametrize("wrapper", ["top", "nested", "duplicate"])
+def test_numpys_image_path_reads_what_the_ordinary_parse_reads(tmp_path, edit, wrapper):
+    """``load_json`` cuts LP's image out of the text for numpy (issue 17's converter speed); on any edit of
+    the image's text, and with the key nested or repeated, the record (or the error) is the ordinary parse's."""
+    from dataset_builders import languagepolicies as lp
+
+    text = PICK.read_bytes()
+    assert IMAGE_HEAD in text
+    if edit:
+        text = text.replace(IMAGE_HEAD, b'"image": ' + edit, 1)
+    if wrapper == "nested":
+        text = text.replace(b'"image": ', b'"meta": {"image": 0}, "image": ', 1)
+    elif wrapper == "duplicate":
+        text = text.replace(b'"image": ', b'"image": [[[1, 2, 3]]], "image": ', 1)
+    path = tmp_path / PICK.name
+    path.write_bytes(text)
+    source = SubtaskFile(path, path.name, "0grm2RA9ZnK", "pick", None)
+
+    def outcome(data_of):
+        try:
+            data = data_of()
+            return "ok", lp.check_image(data, source), {k: v for k, v in data.items() if k != "image"}
+        except SourceError as error:
+            return "error", str(error), None
+
+    fast = outcome(lambda: lp.load_json(path))
+    try:
+        ordinary = outcome(lambda: lp.orjson.loads(text))
+    except lp.orjson.JSONDecodeError:
+        ordinary = outcome(lambda: lp._load_json_slowly(path, text))
+    assert fast[0] == ordinary[0]
+    if fast[0] == "ok":
+        np.testing.assert_array_equal(fast[1], ordinary[1])
+        assert fast[2] == ordinary[2]
+    else:
+        assert fast[1] == ordinary[1]
+    if not edit and wrapper == "top":  # the file as LP writes it does take the fast path
+        assert lp._with_image_read_by_numpy(text) is not None

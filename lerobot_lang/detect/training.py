@@ -151,16 +151,16 @@ def train_detector(root: Path, out: Path, settings: TrainingSettings, config: De
     optimizer = torch.optim.Adam(model.parameters(), lr=settings.lr, fused=True)
     start, step, losses = time.perf_counter(), 0, []
 
-    def progress() -> float:  # the share of the run done: of its steps, or of its minutes when that is further
+    def share_done() -> float:  # the share of the run done: of its steps, or of its minutes when that is further
         done = step / settings.steps
         if settings.minutes is not None:
             done = max(done, (time.perf_counter() - start) / (settings.minutes * 60))
         return min(1.0, done)
 
     bar = tqdm(total=settings.steps, desc="training the detector", unit="step", disable=not progress)
-    while progress() < 1.0:
+    while share_done() < 1.0:
         for group in optimizer.param_groups:  # cosine decay over the run, by steps or by the clock
-            group["lr"] = settings.lr * 0.5 * (1 + math.cos(math.pi * progress()))
+            group["lr"] = settings.lr * 0.5 * (1 + math.cos(math.pi * share_done()))
         pick = torch.randint(len(frames), (settings.batch_size,), generator=generator)
         x, y = augment(frames[pick], rows[pick], settings.colour_jitter, generator)
         terms = detector_loss(model, x, y)
