@@ -134,6 +134,7 @@ def build_asor(
         build_command=shlex.join(argv),
         robot_type="al5d_asor",
         overwrite=overwrite,
+        fork_workers=True,  # the workers parse files: forked, they skip re-importing lerobot
         build_info={"builder": "asor", "src": str(root), "cameras": list(cameras), "unannotated_demos": unannotated},
     )
     if isinstance(written, SlurmSubmission):

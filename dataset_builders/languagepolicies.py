@@ -190,6 +190,7 @@ def build_languagepolicies(
         features=FEATURES,
         robot_type="ur5_languagepolicies",
         overwrite=overwrite,
+        fork_workers=True,  # the workers parse files: forked, they skip re-importing lerobot
         build_info={"builder": "languagepolicies", "catalog_version": CATALOG_VERSION, "src": str(Path(src).resolve()), "normalization": normalization},
     )
     if isinstance(written, SlurmSubmission):

@@ -74,6 +74,7 @@ def write_sharded(
     video_codec: str | None = None,
     build_info: dict | None = None,
     image_storage: str = "video",
+    fork_workers: bool = False,
 ) -> Path | SlurmSubmission:
     """Write episodes ``0..num_episodes-1`` of ``make_records`` as one LeRobot dataset at ``out``.
 
@@ -82,6 +83,11 @@ def write_sharded(
     function or a ``functools.partial`` of one). The data parquet equals that of the in-process build
     of ``make_records(range(num_episodes))``, byte for byte, whatever the shards. Returns the resolved
     ``out``, or a :class:`SlurmSubmission` (the dataset appears when the aggregate job ends).
+
+    ``fork_workers``: local workers are forked from this process, which has imported lerobot already,
+    instead of started from datatrove's forkserver (each of which imports lerobot and torch again,
+    ~11 s on this machine). Only for records that parse files (the raw converters): a worker that
+    renders (the sim's MuJoCo/EGL) or runs torch's thread pools keeps the forkserver.
     """
     if num_episodes < 1:
         raise ValueError(f"num_episodes must be >= 1, got {num_episodes}")
@@ -97,7 +103,8 @@ def write_sharded(
         return _submit_to_slurm(write, aggregate, plan, scale)
     with _datatrove_console_to(plan.logs / "console.log"):
         shards = _QuietLocalExecutor([write], tasks=plan.shards, workers=scale.workers,
-                                       logging_dir=str(plan.logs / "write"), skip_completed=False)
+                                       logging_dir=str(plan.logs / "write"), skip_completed=False,
+                                       start_method="fork" if fork_workers else "forkserver")
         _QuietLocalExecutor([aggregate], tasks=1, workers=1, logging_dir=str(plan.logs / "aggregate"),
                               depends=shards, skip_completed=False).run()
     shutil.rmtree(plan.root, ignore_errors=True)  # the logs too: the build is done
