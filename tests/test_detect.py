@@ -81,6 +81,11 @@ def test_a_tiny_detector_trains_and_round_trips_through_safetensors(tmp_path):
     frame = torch.from_numpy(sim_rows(5)[0][None])
     assert torch.equal(model.detect(frame), again.eval().detect(frame))
     assert model.detect(frame).shape == (1, 6, 5)
+    zero_lr = TrainingSettings(steps=2, batch_size=8, frame_stride=2, lr=0.0)  # --init: the weights carry over
+    train_detector(tmp_path / "ds", tmp_path / "det2", zero_lr, progress=False, init=tmp_path / "det")
+    continued = load_detector(tmp_path / "det2")
+    weights = {k: v for k, v in model.state_dict().items() if "running" not in k and "num_batches" not in k}
+    assert all(torch.equal(v, continued.state_dict()[k]) for k, v in weights.items())
     (tmp_path / "det" / "config.json").write_text('{"format": "something else"}')
     with pytest.raises(InputError, match="field 'format'"):
         load_detector(tmp_path / "det")

@@ -23,6 +23,7 @@ writes LP's 6x5 detection rows [class_id, ymin, xmin, ymax, xmax] from one camer
 EXAMPLES = """examples:
   lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/pick_128 --camera-size 128x128
   lerobot-lang detect train --root data/pick_128 --out outputs/detector --minutes 30
+  lerobot-lang detect train --root data/pick_128 --out outputs/detector2 --minutes 30 --lr 1e-3 --init outputs/detector
   lerobot-lang detect eval --model outputs/detector --out outputs/detector/eval --scenes 1000 --protocols benign,illumination
   lerobot-lang detect annotate --root data/my_camera_set --model outputs/detector --out data/my_camera_set_rows
 """
@@ -48,6 +49,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--image-size", type=parse_camera_size, default=None, metavar="HxW",
                        help="the network's input size (default: the dataset's camera size)")
     train.add_argument("--camera-key", default="observation.images.top", help="the camera the rows describe")
+    train.add_argument("--init", type=Path, default=None, metavar="MODEL",
+                       help="start from this detector's weights and config (continue a run, or adapt a detector "
+                       "to your own dataset); --image-size is then the detector's")
     train.add_argument("--seed", type=int, default=0, help="batches and augmentations (default 0)")
     train.set_defaults(run=run_train)
     evaluate = steps.add_parser("eval", help="score a detector on unseen sim scenes", epilog=EXAMPLES,
@@ -83,8 +87,10 @@ def run_train(args: argparse.Namespace) -> int:
 
     settings = TrainingSettings(steps=args.steps, minutes=args.minutes, batch_size=args.batch_size, lr=args.lr,
                                 frame_stride=args.frame_stride, seed=args.seed, camera_key=args.camera_key)
+    if args.init is not None and args.image_size:
+        raise InputError("--init MODEL fixes the input size; drop --image-size")
     config = DetectorConfig(image_size=args.image_size) if args.image_size else None
-    summary = train_detector(args.root, args.out, settings, config)
+    summary = train_detector(args.root, args.out, settings, config, init=args.init)
     print(f"trained {summary['steps']} steps on {summary['frames']} frames in {summary['seconds']} s "
           f"({summary['samples_per_s']} frames/s), loss {summary['final_loss']:.3f} -> {args.out.resolve()}")
     return 0

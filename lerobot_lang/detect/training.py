@@ -19,7 +19,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from lerobot_lang.detect.model import DetectorConfig, HeatmapDetector, save_detector
+from lerobot_lang.detect.model import (
+    DetectorConfig,
+    HeatmapDetector,
+    load_detector,
+    save_detector,
+)
 from lerobot_lang.errors import InputError
 from lerobot_lang.policies.common.constants import (
     N_DETECTIONS,
@@ -139,15 +144,18 @@ def augment(frames: torch.Tensor, rows: torch.Tensor, jitter: float, generator: 
 
 
 def train_detector(root: Path, out: Path, settings: TrainingSettings, config: DetectorConfig | None = None,
-                   progress: bool = True) -> dict:
-    """Train on ``root``'s frames and rows and save the detector to ``out``; returns the run's summary."""
+                   progress: bool = True, init: Path | None = None) -> dict:
+    """Train on ``root``'s frames and rows and save the detector to ``out``; returns the run's summary.
+    ``init``: a saved detector to start from (its config replaces ``config``)."""
     from tqdm import tqdm
 
     frames, rows = read_frames_and_rows(root, settings.camera_key, settings.frame_stride)
-    config = config or DetectorConfig(image_size=tuple(frames.shape[1:3]))
     torch.manual_seed(settings.seed)
     generator = torch.Generator().manual_seed(settings.seed)
-    model = HeatmapDetector(config).train()
+    if init is not None:
+        model = load_detector(init).train()
+    else:
+        model = HeatmapDetector(config or DetectorConfig(image_size=tuple(frames.shape[1:3]))).train()
     optimizer = torch.optim.Adam(model.parameters(), lr=settings.lr, fused=True)
     start, step, losses = time.perf_counter(), 0, []
 
@@ -176,6 +184,7 @@ def train_detector(root: Path, out: Path, settings: TrainingSettings, config: De
     summary = {"dataset": str(root), "frames": len(frames), "steps": step, "seconds": round(seconds, 1),
                "samples_per_s": round(step * settings.batch_size / max(seconds, 1e-9), 1),
                "final_loss": float(np.mean(losses[-50:])) if losses else math.nan,
-               "settings": {k: v for k, v in vars(settings).items()}}
+               "settings": {k: v for k, v in vars(settings).items()},
+               "init": str(init) if init is not None else None}
     save_detector(model.eval(), out, extra=summary)
     return summary
