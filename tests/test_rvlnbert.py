@@ -127,6 +127,23 @@ def test_window_inference_forgets_what_came_before_the_training_window(inference
     assert not torch.equal(tails[0][0], tails[1][0])  # inside the window the start still counts
 
 
+def test_a_counter_order_restarts_only_its_element_from_the_new_instructions_cls():
+    policy, kept, fresh = make_policy(), make_policy(restart_on_new_command=False), make_policy()
+    first = observation("pick the red cup", batch=2)
+    for p in (policy, kept):
+        for _ in range(3):
+            p.select_action(first)
+    order = {**first, "task": ["pick the red cup", "pick the blue cup"]}
+    before = policy._state.clone()
+    after_order = policy.select_action(order)
+    start = fresh.select_action(observation("pick the blue cup", batch=2))  # a new episode under that sentence
+    assert torch.allclose(after_order[1], start[1], atol=1e-6)  # element 1 starts over from the new [CLS]
+    assert not torch.allclose(after_order[0], start[0])  # element 0 carries its state on
+    assert policy._tasks == order["task"] and not torch.allclose(before[0], policy._state[0])
+    kept.select_action(order)
+    assert kept._tasks == first["task"]  # restart_on_new_command=False keeps the first instruction
+
+
 def test_inference_memory_must_be_known():
     with pytest.raises(ValueError, match="inference_memory"):
         make_policy(inference_memory="forever")

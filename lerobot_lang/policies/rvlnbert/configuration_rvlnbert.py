@@ -74,6 +74,11 @@ class RVLNBertConfig(ActionChunkFields, ResidualActionFields, PreTrainedConfig):
     frames. ``window`` (ours): every step reruns the last ``n_steps`` observations from the
     instruction's [CLS] state, exactly the windows training sees (``n_steps`` model steps per control
     step). The same memorise checkpoint replayed its demos equally either way (RESULTS.md, issue 15)."""
+    restart_on_new_command: bool = True
+    """When a batch element's ``task`` changes mid-episode (a counter-order, the next sub-task's
+    command), its instruction is encoded again and its state token starts over from the new [CLS]
+    (its queued chunk commands are dropped). False: the first instruction is kept for the whole
+    episode, as VLN-BERT's navigation episodes have one."""
 
     # Widths (VLN-BERT: 768-d, 12 heads, 9 language + 4 cross-modal layers; scaled down).
     d_model: int = 64

@@ -308,6 +308,7 @@ class RVLNBertPolicy(PreTrainedPolicy):
     def reset(self):
         """Forget the episode: call at every environment reset."""
         self._language: Language | None = None
+        self._tasks: list[str] | None = None
         self._state: Tensor | None = None
         self._window: deque[Observation] = deque(maxlen=self.config.n_steps)
         c = self.config
@@ -348,11 +349,24 @@ class RVLNBertPolicy(PreTrainedPolicy):
         self._state = out.state  # s_t, as carrying would have it while t < n_steps
         return self._record_target(out)
 
+    def _restart_changed(self, tasks: list[str]) -> None:
+        """A new instruction for some elements: encode it, and their state token starts over from its [CLS]
+        (a window reruns from it anyway); the queued commands of the old instruction are dropped."""
+        changed = torch.tensor([old != new for old, new in zip(self._tasks, tasks, strict=True)])
+        self._language, self._tasks = self.model.encode(tasks), tasks
+        if self._state is not None:
+            self._state = torch.where(changed[:, None].to(self._state.device), self._language.cls, self._state)
+        c = self.config
+        self._executor = ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
+
     def _observation(self, batch: dict[str, Tensor]) -> Observation:
         """This step's (joints, objects or None, image or None); encodes the instruction at the episode's start."""
         joints = batch[OBS_STATE]
+        tasks = batch_tasks(batch, joints.shape[0])
         if self._language is None:
-            self._language = self.model.encode(batch_tasks(batch, joints.shape[0]))
+            self._language, self._tasks = self.model.encode(tasks), tasks
+        elif self.config.restart_on_new_command and tasks != self._tasks:
+            self._restart_changed(tasks)
         objects = None
         if self.config.uses_detections:
             objects = batch[OBS_OBJECTS].reshape(joints.shape[0], -1, OBJECT_ROW_DIM)
