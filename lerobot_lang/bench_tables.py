@@ -31,7 +31,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from lerobot_lang.errors import InputError, SubprocessFailed, last_error_line
-from lerobot_lang.metrics import wilson_interval
+from lerobot_lang.metrics import difference_interval, wilson_interval
 from lerobot_lang.tasks import BENCH_PROTOCOLS, BENCH_TASKS
 
 RATE_METRICS = ("success", "recovered", "Pick", "Pour", "Seq", "Dtc", "PIn")
@@ -350,8 +350,18 @@ def ordering(spec: TableSpec, cells: dict, metric: str) -> dict[str, dict]:
         values = [cells[row][column][metric] for row in spec.order]
         steps = list(zip(values, values[1:], strict=False))
         result[column] = {"rises": all(a["value"] < b["value"] for a, b in steps),
-                          "separated": all(a.get("high", math.nan) < b.get("low", math.nan) for a, b in steps)}
+                          "separated": all(a.get("high", math.nan) < b.get("low", math.nan) for a, b in steps),
+                          "steps": [_step_difference(a, b) for a, b in steps]}
     return result
+
+
+def _step_difference(a: dict, b: dict) -> dict:
+    """The rise from cell ``a`` to cell ``b`` with its 95 % interval (Newcombe's, from the two Wilson
+    intervals), when both are rates with episodes."""
+    if not a.get("n") or not b.get("n") or math.isnan(a["value"]) or math.isnan(b["value"]):
+        return {"value": b["value"] - a["value"]}
+    d, low, high = difference_interval(round(a["value"] * a["n"]), a["n"], round(b["value"] * b["n"]), b["n"])
+    return {"value": d, "low": low, "high": high}
 
 
 def run_table(spec: TableSpec, out: Path, episodes: int | None = None, data_root: Path | None = None,
@@ -411,6 +421,12 @@ def _fmt_cell(c: dict) -> str:
     return f"{value:.3f}"
 
 
+def _fmt_change(step: dict) -> str:
+    if "low" not in step:
+        return f"{step['value']:+.2f}"
+    return f"{step['value']:+.2f} [{step['low']:+.2f}, {step['high']:+.2f}] (Newcombe)"
+
+
 def markdown(report: dict, spec: TableSpec) -> str:
     header = ["row"]
     for column in spec.columns:
@@ -435,7 +451,8 @@ def markdown(report: dict, spec: TableSpec) -> str:
     for column, verdict in report["ordering"].items():
         lines.append(f"\nOrdering {' < '.join(spec.policies[r].label for r in spec.order)} in '{column}' "
                      f"({spec.metrics[0]}): point estimates {'rise' if verdict['rises'] else 'do not rise'}; "
-                     f"95 % intervals {'apart' if verdict['separated'] else 'overlap'}.")
+                     f"95 % intervals {'apart' if verdict['separated'] else 'overlap'}; each step's change "
+                     + ", ".join(_fmt_change(step) for step in verdict.get("steps", [])) + ".")
     return "\n".join(lines) + "\n"
 
 

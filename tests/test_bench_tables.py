@@ -18,7 +18,7 @@ from lerobot_lang.bench_tables import (
     ordering,
 )
 from lerobot_lang.errors import InputError
-from lerobot_lang.metrics import wilson_interval
+from lerobot_lang.metrics import difference_interval, wilson_interval
 
 REPO = Path(__file__).resolve().parents[1]
 CLI = Path(sys.executable).parent / "lerobot-lang"
@@ -102,9 +102,18 @@ def test_the_ordering_verdict_needs_rising_estimates_and_apart_intervals(tmp_pat
     def cells(a, b):
         return {"lp0": {c: {"success": cell({"episodes": 100, "success": a}, "success")} for c in spec.columns},
                 "lp": {c: {"success": cell({"episodes": 100, "success": b}, "success")} for c in spec.columns}}
-    assert ordering(spec, cells(0.1, 0.6), "success")["push"] == {"rises": True, "separated": True}
-    assert ordering(spec, cells(0.40, 0.45), "success")["push"] == {"rises": True, "separated": False}
+    verdict = ordering(spec, cells(0.1, 0.6), "success")["push"]
+    assert (verdict["rises"], verdict["separated"]) == (True, True) and verdict["steps"][0]["low"] > 0
+    verdict = ordering(spec, cells(0.40, 0.45), "success")["push"]
+    assert (verdict["rises"], verdict["separated"]) == (True, False)
+    assert verdict["steps"][0]["low"] < 0.05 < verdict["steps"][0]["high"]  # the change +0.05 is not resolved
     assert ordering(spec, cells(0.5, 0.2), "success")["push"]["rises"] is False
+
+
+def test_the_change_between_two_rates_has_newcombes_interval():
+    # Newcombe (1998), Table II, example (a): 56/70 vs 48/80, method 10 gives 0.0524 to 0.3339
+    d, low, high = difference_interval(48, 80, 56, 70)
+    assert d == pytest.approx(0.2) and (low, high) == (pytest.approx(0.0524, abs=1e-4), pytest.approx(0.3339, abs=1e-4))
 
 
 def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):

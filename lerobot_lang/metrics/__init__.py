@@ -2,7 +2,7 @@
 
 from .dtw import DEFAULT_D_TH, dtw_distance, ndtw, sdtw
 from .episode import InteractionResult, from_env_infos
-from .intervals import wilson_interval
+from .intervals import difference_interval, wilson_interval
 from .lp import (
     FEATURE_ORDER,
     LP_PAPER,
@@ -47,5 +47,6 @@ __all__ = [
     "sdtw",
     "sequential_success_rate",
     "trajectory_mae",
+    "difference_interval",
     "wilson_interval",
 ]
