@@ -64,9 +64,9 @@ def main() -> None:
             build_languagepolicies(src, work / f"out{workers}", scale=ScaleOut(workers=workers))
             seconds, cpu = time.monotonic() - started, cpu_seconds() - cpu_started
             projected = FULL_DATASET_FILES / (files / seconds)
-            # datatrove's workers are children of its forkserver, not of this process: their CPU is not counted
-            by_cpu = (f"{FULL_DATASET_FILES * cpu / files / 2 / 3600:.1f} h from CPU time on 2 free cores"
-                      if workers == 1 else "CPU time of the shard workers not counted")
+            # the LP builder forks datatrove's workers from this process (dataset_builders.shards, fork_workers):
+            # their CPU time is this process's children's, counted once the pool has joined them
+            by_cpu = f"{FULL_DATASET_FILES * cpu / files / 2 / 3600:.1f} h from CPU time on 2 free cores"
             print(f"workers={workers}: {seconds:.1f} s wall, {cpu:.1f} CPU s; {files / seconds:.2f} files/s, "
                   f"{frames / seconds:.0f} frames/s (wall); full LP set ({FULL_DATASET_FILES} files) projected "
                   f"{projected / 3600:.1f} h at this wall rate, {by_cpu}")
