@@ -309,7 +309,18 @@ def ensure_policy(recipe: PolicyRecipe, datasets: dict[str, Path], checkpoints: 
         if model is None:
             raise SubprocessFailed(f"lerobot-train {recipe.name}", 0, root / "logs" / f"{recipe.name}.log",
                                    "no checkpoint saved within the budget (raise 'minutes')")
+        drop_earlier_checkpoints(run_dir)
     return model
+
+
+def drop_earlier_checkpoints(run_dir: Path) -> None:
+    """Remove every checkpoint but the one ``checkpoints/last`` points to: a minutes-budget row saves
+    every ``SAVE_EVERY`` steps (a 45-minute FCVN row left 880 MB of them) and the table reads the last."""
+    checkpoints = run_dir / "checkpoints"
+    kept = (checkpoints / "last").resolve()
+    for folder in checkpoints.iterdir():
+        if folder.is_dir() and not folder.is_symlink() and folder.resolve() != kept:
+            shutil.rmtree(folder)
 
 
 def score_policy(spec: TableSpec, name: str, checkpoint: Path, out: Path, episodes: int) -> dict[str, dict]:

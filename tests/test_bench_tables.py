@@ -13,6 +13,8 @@ import pytest
 from lerobot_lang.bench_tables import (
     cell,
     dataset_folder,
+    drop_earlier_checkpoints,
+    last_checkpoint,
     load_table,
     markdown,
     ordering,
@@ -108,6 +110,17 @@ def test_the_ordering_verdict_needs_rising_estimates_and_apart_intervals(tmp_pat
     assert (verdict["rises"], verdict["separated"]) == (True, False)
     assert verdict["steps"][0]["low"] < 0.05 < verdict["steps"][0]["high"]  # the change +0.05 is not resolved
     assert ordering(spec, cells(0.5, 0.2), "success")["push"]["rises"] is False
+
+
+def test_a_trained_row_keeps_only_its_last_checkpoint(tmp_path):
+    checkpoints = tmp_path / "run" / "checkpoints"
+    for step in ("000200", "000400", "000600"):
+        (checkpoints / step / "pretrained_model").mkdir(parents=True)
+        (checkpoints / step / "pretrained_model" / "config.json").write_text("{}")
+    (checkpoints / "last").symlink_to("000600")
+    drop_earlier_checkpoints(tmp_path / "run")
+    assert sorted(p.name for p in checkpoints.iterdir()) == ["000600", "last"]
+    assert last_checkpoint(tmp_path / "run") == checkpoints / "last" / "pretrained_model"
 
 
 def test_the_change_between_two_rates_has_newcombes_interval():
