@@ -21,9 +21,9 @@ writes LP's 6x5 detection rows [class_id, ymin, xmin, ymax, xmax] from one camer
          observation.objects (lerobot's modify_features; checked, then renamed into place), so LP and
          FCVN-attention train on a camera-only dataset"""
 EXAMPLES = """examples:
-  lerobot-lang build sim --task pick --episodes 200 --seed 0 --out data/pick_128 --camera-size 128x128
-  lerobot-lang detect train --root data/pick_128 --out outputs/detector --minutes 30
-  lerobot-lang detect train --root data/pick_128 --out outputs/detector2 --minutes 30 --lr 1e-3 --init outputs/detector
+  lerobot-lang build sim --task pick --episodes 1000 --seed 0 --out data/pick_128 --camera-size 128x128 --workers 2
+  lerobot-lang detect train --root data/pick_128 --out outputs/detector --minutes 30 --frame-stride 8
+  lerobot-lang detect train --root data/my_set --out outputs/detector_mine --minutes 10 --lr 1e-3 --init outputs/detector
   lerobot-lang detect eval --model outputs/detector --out outputs/detector/eval --scenes 1000 --protocols benign,illumination
   lerobot-lang detect annotate --root data/my_camera_set --model outputs/detector --out data/my_camera_set_rows
 """
@@ -45,7 +45,8 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     train.add_argument("--lr", type=float, default=2e-3,
                        help="Adam learning rate, cosine-decayed over --steps or --minutes, whichever ends first (default 2e-3)")
     train.add_argument("--frame-stride", type=int, default=4,
-                       help="train on every k-th frame of each episode (default 4)")
+                       help="train on every k-th frame of each episode (default 4); more scenes beat more frames "
+                       "of the same scenes: 1,000 scenes at 8 gave 0.988 where 300 at 4 gave 0.960 (RESULTS.md)")
     train.add_argument("--image-size", type=parse_camera_size, default=None, metavar="HxW",
                        help="the network's input size (default: the dataset's camera size)")
     train.add_argument("--camera-key", default="observation.images.top", help="the camera the rows describe")
