@@ -32,5 +32,5 @@ for source in oracle pixels; do
   [[ -f $OUT/lp_$source/results.json ]] || $BIN/lerobot-lang bench lp --policy "$LP" --out "$OUT/lp_$source" \
     --task pick_pour --protocols benign,illumination --episodes "$EVAL" --subtask-commands "${extra[@]}" \
     > "$OUT/logs/lp_$source.log" 2>&1
-  [[ -f $OUT/logs/lp_$source.log ]] && tail -3 "$OUT/logs/lp_$source.log" | head -2  # none when lp_$source came from elsewhere
+  if [[ -f $OUT/logs/lp_$source.log ]]; then tail -3 "$OUT/logs/lp_$source.log" | head -2; fi  # none when linked from elsewhere
 done
