@@ -42,7 +42,7 @@ def curves(out: Path, kind: str) -> None:
     for log in CURVES:
         found = [(int(s), float(v)) for s, v in STEP.findall((out / "logs" / f"train_{log}.log").read_text())]
         if found:
-            plt.plot(*zip(*found), label=log)
+            plt.plot(*zip(*found, strict=True), label=log)
             losses += [v for _, v in found]
     plt.xlabel("step")
     plt.ylabel("training loss")

@@ -49,7 +49,7 @@ import numpy as np
 
 from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
 from dataset_builders.languagepolicies import SourceError
-from dataset_builders.scaleout import ScaleOut, SlurmSubmission, scale_argv
+from dataset_builders.scaleout import IN_PROCESS, ScaleOut, SlurmSubmission, scale_argv
 from lerobot_lang.language.sentences import TaskSpec
 
 DEFAULT_FPS = 10
@@ -101,7 +101,7 @@ def build_asor(
     resize: tuple[int, int] | None = None,
     overwrite: bool = False,
     repo_id: str | None = None,
-    scale: ScaleOut = ScaleOut(),
+    scale: ScaleOut = IN_PROCESS,
 ) -> AsorBuildReport | SlurmSubmission:
     """Convert the annotated ASOR demos under ``src`` into one LeRobot dataset at ``out``.
 
@@ -232,7 +232,7 @@ def parse_sentence(sentence: str, task: int, where: str) -> tuple[str, str, str]
     descriptors = [w for w in words if w in DESCRIPTORS]
     if action != TASK_ACTIONS[task] or len(objects) != 1 or len(descriptors) != 1:
         raise SourceError(
-            f"{where}: the sentence {sentence!r} must be '{[v for v, a in VERBS.items() if a == TASK_ACTIONS[task]][0]} "
+            f"{where}: the sentence {sentence!r} must be '{next(v for v, a in VERBS.items() if a == TASK_ACTIONS[task])} "
             f"<colour> <object>' for task {task} with one of the objects {sorted(OBJECTS)} and colours {sorted(DESCRIPTORS)}"
         )
     return action, objects[0], descriptors[0]

@@ -63,7 +63,7 @@ import numpy as np
 import orjson
 
 from dataset_builders import FLOAT32_MAX, first_row_beyond_float32
-from dataset_builders.scaleout import ScaleOut, SlurmSubmission, scale_argv
+from dataset_builders.scaleout import IN_PROCESS, ScaleOut, SlurmSubmission, scale_argv
 from lerobot_lang import sidecar
 from lerobot_lang.errors import InputError
 from lerobot_lang.language.catalog import (
@@ -153,7 +153,7 @@ def build_languagepolicies(
     out: Path,
     *,
     fps: int = DEFAULT_FPS,
-    scale: ScaleOut = ScaleOut(),
+    scale: ScaleOut = IN_PROCESS,
     overwrite: bool = False,
     allow_pickle: bool = False,
     repo_id: str | None = None,
@@ -458,7 +458,8 @@ def check_image(data: dict, source: SubtaskFile) -> np.ndarray:
     array = value if isinstance(value, np.ndarray) else _numeric_array(field(data, "image", list, source), "image", source)
     if array.shape != IMAGE_SHAPE:
         raise SourceError(f"{source.path}: field 'image' has shape {list(array.shape)}, expected {list(IMAGE_SHAPE)}")
-    if not np.isfinite(array).all() or array.min() < 0 or array.max() > 255 or (array != np.round(array)).any():
+    whole = array.dtype.kind in "iu" or (np.isfinite(array).all() and (array == np.round(array)).all())
+    if not whole or array.min() < 0 or array.max() > 255:
         raise SourceError(f"{source.path}: field 'image' must hold integers 0..255")
     return np.ascontiguousarray(array.astype(np.uint8)[..., ::-1])
 

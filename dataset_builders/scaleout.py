@@ -68,6 +68,10 @@ class SlurmSubmission:
         )
 
 
+IN_PROCESS = ScaleOut()
+"""The default split: one shard, written in the calling process."""
+
+
 def scale_argv(scale: ScaleOut) -> list[str]:
     """The flags of ``scale`` that a build's recorded command keeps: the split, not where it ran (the
     dataset is the same for any executor)."""

@@ -38,7 +38,7 @@ from datatrove.pipeline.base import PipelineStep
 from datatrove.utils import logging as datatrove_logging
 from loguru import logger
 
-from dataset_builders.scaleout import ScaleOut, SlurmSubmission
+from dataset_builders.scaleout import IN_PROCESS, ScaleOut, SlurmSubmission
 from dataset_builders.writer import (
     DEFAULT_ROBOT_TYPE,
     RecordsFactory,
@@ -64,7 +64,7 @@ def write_sharded(
     num_episodes: int,
     out: Path,
     *,
-    scale: ScaleOut = ScaleOut(),
+    scale: ScaleOut = IN_PROCESS,
     repo_id: str,
     fps: int,
     build_command: str,

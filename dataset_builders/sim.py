@@ -23,7 +23,7 @@ from pathlib import Path
 import numpy as np
 
 from dataset_builders import IMAGE_STORAGES
-from dataset_builders.scaleout import ScaleOut, SlurmSubmission, scale_argv
+from dataset_builders.scaleout import IN_PROCESS, ScaleOut, SlurmSubmission, scale_argv
 from lerobot_lang.envs.episode import EpisodeRecord
 from lerobot_lang.errors import Failure, InputError
 from lerobot_lang.language.catalog import CATALOG_VERSION
@@ -74,7 +74,7 @@ def build_sim(
     episodes: int,
     seed: int,
     out: Path,
-    scale: ScaleOut = ScaleOut(),
+    scale: ScaleOut = IN_PROCESS,
     camera_size: tuple[int, int] = (128, 128),
     protocol: Protocol = Protocol(),
     overwrite: bool = False,

@@ -22,6 +22,7 @@ scored row already in ``--out`` is kept. ``ers:`` instead of ``policies`` reprod
 from __future__ import annotations
 
 import hashlib
+import itertools
 import json
 import math
 import shutil
@@ -150,7 +151,7 @@ class _Where:
         return InputError(f"{self.path}: field '{field_name}' must be {wanted}, got {value!r}")
 
     def mapping(self, value, name: str) -> dict:
-        if not isinstance(value, dict) or not value and name in ("policies", "columns"):
+        if not isinstance(value, dict) or (not value and name in ("policies", "columns")):
             raise self.fail(name, "a non-empty mapping" if name in ("policies", "columns") else "a mapping", value)
         return value
 
@@ -359,7 +360,7 @@ def ordering(spec: TableSpec, cells: dict, metric: str) -> dict[str, dict]:
     result = {}
     for column in spec.columns:
         values = [cells[row][column][metric] for row in spec.order]
-        steps = list(zip(values, values[1:], strict=False))
+        steps = list(itertools.pairwise(values))
         result[column] = {"rises": all(a["value"] < b["value"] for a, b in steps),
                           "separated": all(a.get("high", math.nan) < b.get("low", math.nan) for a, b in steps),
                           "steps": [_step_difference(a, b) for a, b in steps]}

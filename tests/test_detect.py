@@ -174,5 +174,5 @@ def test_the_env_with_a_detector_passes_check_env_and_reads_its_rows(tmp_path):
     assert np.array_equal(obs["objects"], expected.numpy()) and obs["objects"].dtype == np.float32
     assert not np.array_equal(obs["objects"], env.unwrapped.sim.detections("top").reshape(-1))  # not the oracle's
     env.close()
-    with pytest.raises(ValueError, match="--env.detector must be 'oracle' or a folder"):
+    with pytest.raises(ValueError, match=r"--env.detector must be 'oracle' or a folder"):
         LangTabletopEnvConfig(detector=str(tmp_path))

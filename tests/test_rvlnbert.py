@@ -1,6 +1,7 @@
 """rvlnbert (``--policy.type=rvlnbert``): the recurrent state token, B.1 box encoding, decision by
 attention scores, window training, save/load, the lerobot-train / lerobot-eval loop and the A2C CLI."""
 
+import itertools
 import json
 import os
 import subprocess
@@ -105,7 +106,7 @@ def test_state_token_starts_at_cls_changes_every_step_and_reset_clears_it():
     for _ in range(3):  # the same observation: only the carried state differs
         actions.append(policy.select_action(obs))
         states.append(policy._state.clone())
-    for earlier, later in zip(states, states[1:], strict=False):
+    for earlier, later in itertools.pairwise(states):
         assert not torch.allclose(earlier, later)
     assert not torch.allclose(actions[0], actions[1])
     policy.reset()
@@ -192,7 +193,7 @@ def test_window_training_reduces_the_losses(tiny_dataset):
     optimizer = torch.optim.Adam(policy.parameters(), lr=3e-3)
     losses = []
     for _ in range(15):
-        loss, info = policy.forward(batch)
+        loss, _ = policy.forward(batch)
         optimizer.zero_grad()
         loss.backward()
         optimizer.step()
@@ -299,7 +300,7 @@ def test_chunk_training_reads_each_window_frames_chunk_and_leaves_out_steps_past
     window = {OBS_STATE: torch.rand(1, 4, 7), OBS_OBJECTS: SCENE.reshape(-1).expand(1, 4, 30).clone(),
               CAMERA: torch.rand(1, 4, 3, 32, 32), ACTION: actions, "task": ["pick the red cup"],
               f"{ACTION}_is_pad": torch.tensor([[False] * 5 + [True]])}  # the episode ends after entry 4
-    loss, info = policy.forward(window)
+    loss, _ = policy.forward(window)
     far = {**window, ACTION: torch.cat([actions[:, :5], torch.full((1, 1, 7), 1e3)], dim=1)}
     assert torch.allclose(loss, policy.forward(far)[0], atol=1e-6)  # a padded command is not in the loss
     near = {**window, ACTION: actions + 0.5 * (torch.arange(6) == 4)[None, :, None]}

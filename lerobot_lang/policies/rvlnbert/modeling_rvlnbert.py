@@ -311,9 +311,12 @@ class RVLNBertPolicy(PreTrainedPolicy):
         self._tasks: list[str] | None = None
         self._state: Tensor | None = None
         self._window: deque[Observation] = deque(maxlen=self.config.n_steps)
-        c = self.config
-        self._executor = ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
+        self._executor = self._new_executor()
         self.last_target_probs: Tensor | None = None
+
+    def _new_executor(self) -> ChunkExecutor:
+        c = self.config
+        return ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
 
     # ------------------------------------------------------------------------------ inference
     @torch.no_grad()
@@ -356,8 +359,7 @@ class RVLNBertPolicy(PreTrainedPolicy):
         self._language, self._tasks = self.model.encode(tasks), tasks
         if self._state is not None:
             self._state = torch.where(changed[:, None].to(self._state.device), self._language.cls, self._state)
-        c = self.config
-        self._executor = ChunkExecutor(c.chunk_size, c.n_action_steps, c.temporal_ensemble_coeff)
+        self._executor = self._new_executor()
 
     def _observation(self, batch: dict[str, Tensor]) -> Observation:
         """This step's (joints, objects or None, image or None); encodes the instruction at the episode's start."""
