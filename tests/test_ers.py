@@ -26,7 +26,7 @@ from lerobot_lang.ers.evaluate import (
     relevant_points,
     table_by_obstacle_count,
 )
-from lerobot_lang.ers.features import FEATURES, scene_features
+from lerobot_lang.ers.features import FEATURES, nearest_obstacle_points, scene_features
 from lerobot_lang.ers.scene import (
     ErsScene,
     Obstacle,
@@ -155,6 +155,23 @@ def test_features_of_a_hand_built_scene():
     np.testing.assert_allclose(f["theta"], [0.0, np.arctan2(0.4, 0.9)], atol=1e-9)
     np.testing.assert_allclose(f["L3"], [0.0, 0.8], atol=1e-9)  # blocked; free up to x = 0.4 on both sides
     np.testing.assert_allclose(f["FF"], [0.008 / 0.25, 0.008 / 1.25], atol=1e-12)  # eq. 3.5
+
+
+def test_the_nearest_obstacle_point_matches_a_dense_walk_round_every_footprint():
+    """L1 and its closest point from the one-pass edge search, against 2,000 points along each edge."""
+    rng = np.random.default_rng(3)
+    obstacles = tuple(Obstacle(*rng.uniform(-0.6, 0.6, 2), *rng.uniform(0.05, 0.3, 3), rng.uniform(0, np.pi))
+                      for _ in range(5))
+    polygons = np.stack([o.corners() for o in obstacles])
+    points = np.concatenate([rng.uniform(-1, 1, (300, 2)), polygons.mean(axis=1)])  # the centres lie inside
+    closest, distance = nearest_obstacle_points(points, polygons)
+    s = np.linspace(0, 1, 2000)[:, None]
+    boundary = np.concatenate([a + s * (b - a) for poly in polygons for a, b in zip(poly, np.roll(poly, -1, 0), strict=True)])
+    dense = np.linalg.norm(points[:, None] - boundary[None], axis=2).min(axis=1)
+    inside = distance == 0
+    assert inside[-5:].all() and np.array_equal(closest[inside], points[inside])
+    np.testing.assert_allclose(distance[~inside], dense[~inside], atol=2e-4)
+    np.testing.assert_allclose(np.linalg.norm(closest - points, axis=1), distance, atol=1e-12)
 
 
 def test_widest_path_with_a_rotated_obstacle_beside_the_path():

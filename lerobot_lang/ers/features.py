@@ -30,20 +30,27 @@ MAX_WIDTH = 3.0  # m, L3 when nothing limits the path
 FF_MIN_DISTANCE = 0.05  # m
 
 
-def closest_points(points: np.ndarray, polygons: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each convex polygon (n, m, 2) and point (k, 2): the closest polygon point (n, k, 2) and the
-    distance (n, k); a point inside a polygon is its own closest point, at distance 0."""
-    a = polygons[:, :, None, :]  # (n, m, 1, 2)
-    ab = np.roll(polygons, -1, axis=1)[:, :, None, :] - a
-    rel = points[None, None] - a  # (n, m, k, 2)
-    t = np.clip((rel * ab).sum(-1) / (ab * ab).sum(-1), 0.0, 1.0)
-    q = a + t[..., None] * ab
-    d = np.linalg.norm(points[None, None] - q, axis=-1)  # (n, m, k)
-    edge = np.argmin(d, axis=1)
-    n_idx, k_idx = np.meshgrid(np.arange(len(polygons)), np.arange(len(points)), indexing="ij")
-    closest, distance = q[n_idx, edge, k_idx], d[n_idx, edge, k_idx]
-    inside = np.all(ab[..., 0] * rel[..., 1] - ab[..., 1] * rel[..., 0] >= 0, axis=1)  # counter-clockwise
-    closest[inside] = np.broadcast_to(points, closest.shape)[inside]
+def nearest_obstacle_points(points: np.ndarray, polygons: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """For each point (k, 2): the closest point of the nearest of the convex polygons (n, m, 2), and its
+    distance (k,); a point inside a polygon is its own closest point, at distance 0.
+
+    One pass over all n * m edges at once (squared distances; one square root per point): the
+    estimator's features are most of its time (issue 16), and this was a (n, m, k) pass per polygon.
+    """
+    n, m, _ = polygons.shape
+    a = polygons.reshape(n * m, 2)  # each edge's start
+    ab = np.roll(polygons, -1, axis=1).reshape(n * m, 2) - a
+    rx, ry = points[:, 0:1] - a[:, 0], points[:, 1:2] - a[:, 1]  # (k, E)
+    t = np.clip((rx * ab[:, 0] + ry * ab[:, 1]) / (ab * ab).sum(1), 0.0, 1.0)
+    dx, dy = rx - t * ab[:, 0], ry - t * ab[:, 1]
+    d2 = dx * dx + dy * dy
+    edge = np.argmin(d2, axis=1)
+    every = np.arange(len(points))
+    closest = a[edge] + t[every, edge, None] * ab[edge]
+    distance = np.sqrt(d2[every, edge])
+    cross = ab[:, 0] * ry - ab[:, 1] * rx  # (k, E), >= 0 on the inner side of a counter-clockwise edge
+    inside = (cross.reshape(len(points), n, m) >= 0).all(axis=2).any(axis=1)
+    closest[inside] = points[inside]
     return closest, np.where(inside, 0.0, distance)
 
 
@@ -56,26 +63,35 @@ def path_half_width_limits(points: np.ndarray, target: np.ndarray, polygons: np.
     limit is 0 if those vertices lie on both sides of the centre line, else their smallest |across|:
     the smallest of them when all are above the line, minus the largest when all are below.
     """
+    n, m, _ = polygons.shape
     axis = target - points
     length = np.linalg.norm(axis, axis=1)
     u = axis / np.where(length > 0, length, 1.0)[:, None]
-    rel = polygons[None] - points[:, None, None]  # (k, n, m, 2)
-    along = rel[..., 0] * u[:, None, None, 0] + rel[..., 1] * u[:, None, None, 1]
-    across = rel[..., 1] * u[:, None, None, 0] - rel[..., 0] * u[:, None, None, 1]  # along the normal (-u_y, u_x)
-    length = length[:, None, None]
+    ux, uy = u[:, 0:1], u[:, 1:2]  # (k, 1)
+    origin_along, origin_across = points[:, 0:1] * ux + points[:, 1:2] * uy, points[:, 1:2] * ux - points[:, 0:1] * uy
+
+    def frame(vertices: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Every vertex (n * m) seen from every point (k): along u, and along the normal (-u_y, u_x)."""
+        x, y = vertices.reshape(n * m, 2).T
+        return x * ux + y * uy - origin_along, y * ux - x * uy - origin_across  # (k, n * m) each
+
+    along, across = frame(polygons)
+    along1, across1 = frame(np.roll(polygons, -1, axis=1))  # each edge's end
+    length = length[:, None]
     in_slab = (along >= 0) & (along <= length)
-    highest = np.where(in_slab, across, -np.inf).max(axis=2)  # (k, n) over the clipped polygon's vertices
-    lowest = np.where(in_slab, across, np.inf).min(axis=2)
-    a1, c1 = np.roll(along, -1, axis=2), np.roll(across, -1, axis=2)
-    step = a1 - along
+    highest = np.where(in_slab, across, -np.inf)
+    lowest = np.where(in_slab, across, np.inf)
+    step = along1 - along
     moving = step != 0
     safe_step = np.where(moving, step, 1.0)
     for line in (0.0, length):
         t = (line - along) / safe_step
-        crossing = across + t * (c1 - across)
+        crossing = across + t * (across1 - across)
         hit = moving & (t >= 0) & (t <= 1)
-        highest = np.maximum(highest, np.where(hit, crossing, -np.inf).max(axis=2))
-        lowest = np.minimum(lowest, np.where(hit, crossing, np.inf).min(axis=2))
+        highest = np.maximum(highest, np.where(hit, crossing, -np.inf))
+        lowest = np.minimum(lowest, np.where(hit, crossing, np.inf))
+    highest = highest.reshape(-1, n, m).max(axis=2)  # (k, n) over each clipped polygon's vertices
+    lowest = lowest.reshape(-1, n, m).min(axis=2)
     crosses = (highest >= 0) & (lowest <= 0)
     smallest = np.where(lowest > 0, lowest, -highest)  # inf when the polygon misses the slab
     return np.min(np.where(crosses, 0.0, smallest), axis=1)
@@ -90,11 +106,8 @@ def scene_features(scene: ErsScene, points: np.ndarray) -> np.ndarray:
         k = len(points)
         return np.stack([np.full(k, NO_OBSTACLE_DISTANCE), l2, np.zeros(k), np.full(k, MAX_WIDTH), np.zeros(k)], axis=1)
     polygons = np.stack([o.corners() for o in scene.obstacles])
-    closest, distances = closest_points(points, polygons)
-    nearest = np.argmin(distances, axis=0)
-    every = np.arange(len(points))
-    l1 = distances[nearest, every]
-    theta = _angle(closest[nearest, every] - points, target - points)
+    closest, l1 = nearest_obstacle_points(points, polygons)
+    theta = _angle(closest - points, target - points)
     l3 = np.minimum(2 * path_half_width_limits(points, target, polygons), MAX_WIDTH)
     centres = polygons.mean(axis=1)
     volumes = np.array([o.volume for o in scene.obstacles])
