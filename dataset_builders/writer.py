@@ -25,6 +25,10 @@ by ``LanguageColumnsWriter`` + ``Executor._ensure_annotation_metadata_in_info``.
 assistant, at each phase's first frame), ``plan`` rows (the remaining subtasks, at t=0 and at
 every interjection: lerobot's validator requires that refresh), and for each interjection an
 ``interjection`` event (role user) paired with a ``say`` speech atom (lerobot requires the pair).
+A frame's ``task`` (lerobot's per-frame ``task_index``) is the instruction in force there: the
+episode's task, and from an interjection's frame on the interjection's text, so an episode with a
+counter-order lists both in ``meta/episodes``' ``tasks`` and a policy that reads ``task`` is told
+the command its actions follow.
 
 Atomic output: a build happens in ``.<OUT name>.partial-<pid>/`` next to OUT and is renamed to OUT
 only when complete. A killed build leaves only that hidden folder, which the next build into the
@@ -367,9 +371,9 @@ def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
 
 def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord, uid: int) -> None:
     episode_uid = np.array([uid], dtype=np.int64)
-    for t in range(record.length):
+    for t, task in enumerate(record.frame_tasks()):
         frame = {key: array[t] for key, array in record.frames.items()}
-        dataset.add_frame({**frame, sidecar.EPISODE_UID_FEATURE: episode_uid, "task": record.task})
+        dataset.add_frame({**frame, sidecar.EPISODE_UID_FEATURE: episode_uid, "task": task})
     dataset.save_episode()
 
 

@@ -18,6 +18,8 @@ from lerobot_lang.cli import main
 from lerobot_lang.policies.common.constants import OBS_OBJECTS
 from lerobot_lang.policies.rvlnbert import RVLNBertConfig, RVLNBertPolicy
 from lerobot_lang.policies.rvlnbert.modeling_rvlnbert import MASKED, box_encoding
+from lerobot_lang.sidecar import read_episode_entries
+from lerobot_lang.tasks import Protocol
 
 REPO = Path(__file__).resolve().parents[1]
 BIN = Path(sys.executable).parent
@@ -200,6 +202,25 @@ def test_window_training_reduces_the_losses(tiny_dataset):
         losses.append(loss.item())
     assert losses[-1] < 0.7 * losses[0], losses
     assert policy.forward(batch, reduction="none")[0].shape == (4,)
+
+
+def test_a_counter_order_episode_trains_on_the_command_and_target_in_force_at_each_frame(tmp_path):
+    """After an interjection the window's task is the new command and the target loss its object."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    root = tmp_path / "interjection"
+    build_sim("pick", 1, 3, root, camera_size=(32, 32), protocol=Protocol(interjection=True))
+    dataset = LeRobotDataset("local/interjection", root=root, video_backend="pyav")
+    (entry,) = read_episode_entries(root)
+    frame, text = entry["interjections"][0]["frame"], entry["interjections"][0]["text"]
+    assert dataset[frame - 1]["task"] == entry["task"] and dataset[frame]["task"] == text
+    policy = make_policy(dataset_meta(root))
+    index = torch.tensor([frame - 1, frame, dataset.num_frames - 1])
+    slots = policy._target_slots({"episode_index": torch.zeros(3, dtype=torch.long), "index": index,
+                                  OBS_STATE: torch.zeros(3, 7)})
+    assert (slots.sum(1) == 1).all()
+    before, after, last = slots.argmax(1).tolist()
+    assert before != after == last
 
 
 def test_save_pretrained_round_trip(tmp_path):

@@ -95,6 +95,18 @@ def test_round_trip_language_columns(records, dataset_root):
     assert ds[first.length]["language_events"] == []  # episode 1 has no interjection
 
 
+def test_a_frames_task_is_the_instruction_in_force_there(records, dataset_root):
+    """lerobot's per-frame task follows the counter-order: the task before it, its text from its frame on."""
+    ds = LeRobotDataset(REPO_ID, root=dataset_root, video_backend="pyav")
+    first = records[0]
+    (interjection,) = first.interjections
+    assert interjection.text != first.task
+    assert ds[interjection.frame - 1]["task"] == first.task
+    assert ds[interjection.frame]["task"] == ds[first.length - 1]["task"] == interjection.text
+    assert ds[first.length]["task"] == records[1].task  # the next episode starts on its own task
+    assert list(ds.meta.episodes[0]["tasks"]) == [first.task, interjection.text]
+
+
 def test_task_spec_sidecar(records, dataset_root):
     entries = read_episode_entries(dataset_root)
     assert [e["episode_index"] for e in entries] == [0, 1, 2]

@@ -53,6 +53,14 @@ class EpisodeRecord:
     def length(self) -> int:
         return int(self.frames["action"].shape[0])
 
+    def frame_tasks(self) -> list[str]:
+        """The instruction in force at each frame, lerobot's per-frame ``task``: the episode's task, then
+        each interjection's text from its frame on (so that a policy reading ``task`` learns the counter-order)."""
+        tasks = [self.task] * self.length
+        for interjection in sorted(self.interjections, key=lambda i: i.frame):
+            tasks[interjection.frame:] = [interjection.text] * (self.length - interjection.frame)
+        return tasks
+
 
 def to_jsonable(value):
     """numpy arrays and scalars as plain Python values (for JSON lines)."""

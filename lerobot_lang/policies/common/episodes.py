@@ -82,6 +82,7 @@ class _Episode:
     target_class: np.ndarray  # (T,) int
     length: int
     segments: list[tuple[int, str]]  # (first frame, sentence), first frame 0 first
+    class_changes: list[tuple[int, int]]  # (raw first frame, target class id): the task's, then each interjection's
     paraphrases: list[str]
 
 
@@ -107,6 +108,7 @@ class EpisodeCache:
         self.target_class = torch.from_numpy(np.stack([e.target_class for e in eps]))
         self.length = torch.tensor([e.length for e in eps])
         self.segments = [e.segments for e in eps]
+        self.class_changes = [e.class_changes for e in eps]
         self.paraphrases = [e.paraphrases for e in eps]
 
     @classmethod
@@ -165,6 +167,18 @@ class EpisodeCache:
             sentence_ids=sentence_ids,
             sentences=sentences,
         )
+
+    def target_slots_at(self, episode_index: Tensor, index: Tensor) -> Tensor:
+        """(B, N) 1 on the detection rows of the target in force at each sample's frame (global ``index``):
+        the task's target, and from an interjection's frame on the interjection's. Rows are per object,
+        so the episode's first-frame rows stand for every frame."""
+        episodes = [int(i) for i in episode_index.reshape(-1).tolist()]
+        frames = [int(g) - self.first_index.get(e, 0) for e, g in zip(episodes, index.reshape(-1).tolist(), strict=True)]
+        rows = [self._row(e, f) for e, f in zip(episodes, frames, strict=True)]
+        classes = torch.tensor([next(c for first, c in reversed(self.class_changes[row]) if first <= frame)
+                                for row, frame in zip(rows, frames, strict=True)])
+        objects = self.objects[rows, 0]
+        return ((objects[..., 0] == classes[:, None]) & (classes[:, None] > 0)).float()
 
     def _row(self, episode_index: int, frame: int = 0) -> int:
         """The cache row of the episode (or of its sub-task that holds ``frame``)."""
@@ -286,6 +300,7 @@ def _make_episode(frames: dict[str, np.ndarray], entry: dict, max_length: int) -
     target_class = np.zeros(max_length, dtype=np.int64)
     for (first, _), class_id in zip(segments, classes, strict=True):
         target_class[first:] = class_id
+    raw_firsts = [0, *(i["frame"] for i in entry["interjections"])]
     return _Episode(
         start=frames[OBS_STATE][0],
         targets=_pad(targets, max_length),
@@ -293,6 +308,7 @@ def _make_episode(frames: dict[str, np.ndarray], entry: dict, max_length: int) -
         target_class=target_class,
         length=length,
         segments=segments,
+        class_changes=list(zip(raw_firsts, classes, strict=True)),
         paraphrases=list(entry.get("task_aug", [])),
     )
 

@@ -411,9 +411,10 @@ class RVLNBertPolicy(PreTrainedPolicy):
         return (total if reduction == "none" else total.mean()), info
 
     def _target_slots(self, batch: dict[str, Tensor]) -> Tensor:
-        """(B, N) 1 on the rows of each sample's target object (LP's rule: its class id; rows are per object)."""
+        """(B, N) 1 on the rows of the target object at each sample's frame (LP's rule: its class id; rows
+        are per object): after a counter-order, the interjection's target, as the frame's ``task`` says."""
         if self.episodes is None:
             raise RuntimeError("rvlnbert's target loss reads each episode's target: build the policy with "
                                "dataset_meta (lerobot's make_policy passes it)")
-        draw = self.episodes.draw(batch["episode_index"].reshape(-1).cpu(), paraphrase_prob=0.0)
-        return draw.target_slots[:, 0].to(batch[OBS_STATE].device)
+        slots = self.episodes.target_slots_at(batch["episode_index"].reshape(-1).cpu(), batch["index"].reshape(-1).cpu())
+        return slots.to(batch[OBS_STATE].device)
