@@ -3,8 +3,9 @@
 A table config (``configs/eval/<table>.yaml``, issue 16) names everything a comparison needs, so that
 every row gets the same data, the same training budget and the same test scenes:
 
-* ``datasets``: sim builds (``lerobot-lang build sim`` flags) and their ASOR copies
-  (``augment asor-clutter --sprites sim``), built when missing;
+* ``datasets``: sim builds (``lerobot-lang build sim`` flags), their ASOR copies
+  (``augment asor-clutter --sprites sim``) and merges of other datasets (``lerobot-edit-dataset``'s
+  merge, then ``lerobot-lang repair``), built when missing;
 * ``policies``: one recipe per row: a ``checkpoint`` to use as it is, a ``train`` recipe
   (unmodified ``lerobot-train``: a config file and/or flags, a dataset, ``steps`` or a ``minutes``
   budget of one core), or an ``a2c`` fine-tuning of another row (``lerobot-lang a2c``);
@@ -38,7 +39,8 @@ from lerobot_lang.tasks import BENCH_PROTOCOLS, BENCH_TASKS
 RATE_METRICS = ("success", "recovered", "Pick", "Pour", "Seq", "Dtc", "PIn")
 MEAN_METRICS = ("nDTW", "SDTW", "MAE", "Dst", "QDif")
 BUILD_FLAGS = {"task": "--task", "episodes": "--episodes", "seed": "--seed", "camera_size": "--camera-size",
-               "image_storage": "--image-storage", "expert_noise": "--expert-noise", "workers": "--workers"}
+               "image_storage": "--image-storage", "expert_noise": "--expert-noise", "protocol": "--protocol",
+               "workers": "--workers"}
 ERS_FIELDS = {"train_scenes": 90, "test_scenes": 27, "trees": 200, "leaf": 20, "workers": 2, "approach_frame": "bearing"}
 SAVE_EVERY = 200  # saves of a minutes-budget run: the last one is at most this many steps before the timeout
 
@@ -50,6 +52,13 @@ class DatasetRecipe:
     """``build sim`` fields (BUILD_FLAGS' keys), or empty for an ASOR copy."""
     augment_asor: str | None = None
     """The dataset this one is the ``augment asor-clutter`` copy of."""
+    merge: tuple[str, ...] = ()
+    """The datasets this one merges (lerobot-edit-dataset's merge, our sidecar repaired from theirs)."""
+
+    @property
+    def sources(self) -> tuple[str, ...]:
+        """The datasets of the file this one is made from (built first)."""
+        return (self.augment_asor,) if self.augment_asor is not None else self.merge
 
 
 @dataclass(frozen=True)
@@ -116,9 +125,11 @@ def load_table(path: Path) -> TableSpec:
         return TableSpec(**spec, ers={**ERS_FIELDS, **ers}, paper=where.mapping(raw.get("paper", {}), "paper"))
     datasets = {key: _dataset(where, key, value) for key, value in where.mapping(raw.get("datasets", {}), "datasets").items()}
     for recipe in datasets.values():
-        if recipe.augment_asor is not None and recipe.augment_asor not in datasets:
-            raise InputError(f"{path}: field 'datasets.{recipe.name}.augment_asor' names no dataset of the file "
-                             f"({recipe.augment_asor!r})")
+        field_name = "augment_asor" if recipe.augment_asor is not None else "merge"
+        for source in recipe.sources:
+            if source not in datasets or source == recipe.name:
+                raise InputError(f"{path}: field 'datasets.{recipe.name}.{field_name}' names no other dataset of the "
+                                 f"file ({source!r})")
     policies = {key: _policy(where, key, value, datasets)
                 for key, value in where.mapping(raw.get("policies"), "policies").items()}
     for recipe in policies.values():
@@ -186,6 +197,12 @@ def _dataset(where: _Where, name: str, value) -> DatasetRecipe:
     if "augment_asor" in value:
         where.only(value, f"datasets.{name}", {"augment_asor"})
         return DatasetRecipe(name, augment_asor=where.text(value["augment_asor"], f"datasets.{name}.augment_asor"))
+    if "merge" in value:
+        where.only(value, f"datasets.{name}", {"merge"})
+        merged = where.texts(value["merge"], f"datasets.{name}.merge")
+        if len(set(merged)) < 2:
+            raise where.fail(f"datasets.{name}.merge", "a list of two or more datasets", merged)
+        return DatasetRecipe(name, merge=tuple(merged))
     where.only(value, f"datasets.{name}", set(BUILD_FLAGS))
     for key in ("task", "episodes"):
         if key not in value:
@@ -249,25 +266,59 @@ def dataset_folder(spec: TableSpec, name: str) -> str:
     recipe = spec.datasets[name]
     if recipe.augment_asor is not None:
         key = {"augment_asor": dataset_folder(spec, recipe.augment_asor)}
+    elif recipe.merge:
+        key = {"merge": [dataset_folder(spec, source) for source in recipe.merge]}
     else:
         key = {k: str(v) for k, v in sorted(recipe.build.items()) if k != "workers"}
     return f"{name}-{hashlib.sha1(json.dumps(key, sort_keys=True).encode()).hexdigest()[:8]}"
 
 
 def ensure_datasets(spec: TableSpec, root: Path) -> dict[str, Path]:
-    """Build each dataset of ``spec`` under ``root`` that is not there yet; name -> path."""
+    """Build each dataset of ``spec`` under ``root`` that is not there yet (its sources first); name -> path."""
     paths = {name: root / dataset_folder(spec, name) for name in spec.datasets}
-    for name, recipe in sorted(spec.datasets.items(), key=lambda item: item[1].augment_asor is not None):
-        if (paths[name] / "meta" / "info.json").is_file():
-            continue
-        if recipe.augment_asor is None:
-            flags = [str(part) for key, value in recipe.build.items() for part in (BUILD_FLAGS[key], value)]
-            cmd = [_bin("lerobot-lang"), "build", "sim", *flags, "--out", str(paths[name])]
-        else:
-            cmd = [_bin("lerobot-lang"), "augment", "asor-clutter", "--root", str(paths[recipe.augment_asor]),
-                   "--out", str(paths[name]), "--sprites", "sim", "--seed", "0"]
-        _run(cmd, root / "logs" / f"{paths[name].name}.log", f"dataset {name}")
+    done: set[str] = set()
+
+    def ensure(name: str, chain: tuple[str, ...] = ()) -> None:
+        if name in chain:
+            raise InputError(f"{spec.source}: datasets {' -> '.join((*chain, name))} make a circle")
+        if name in done:
+            return
+        recipe = spec.datasets[name]
+        for source in recipe.sources:
+            ensure(source, (*chain, name))
+        if not (paths[name] / "meta" / "info.json").is_file():
+            log = root / "logs" / f"{paths[name].name}.log"
+            if recipe.merge:
+                _merge(paths[name], [paths[source] for source in recipe.merge], log, f"dataset {name}")
+            else:
+                _run(_dataset_command(recipe, paths), log, f"dataset {name}")
+        done.add(name)
+
+    for name in spec.datasets:
+        ensure(name)
     return paths
+
+
+def _dataset_command(recipe: DatasetRecipe, paths: dict[str, Path]) -> list[str]:
+    if recipe.augment_asor is not None:
+        return [_bin("lerobot-lang"), "augment", "asor-clutter", "--root", str(paths[recipe.augment_asor]),
+                "--out", str(paths[recipe.name]), "--sprites", "sim", "--seed", "0"]
+    flags = [str(part) for key, value in recipe.build.items() for part in (BUILD_FLAGS[key], value)]
+    return [_bin("lerobot-lang"), "build", "sim", *flags, "--out", str(paths[recipe.name])]
+
+
+def _merge(out: Path, sources: list[Path], log: Path, what: str) -> None:
+    """lerobot-edit-dataset's merge of ``sources`` and ``lerobot-lang repair`` of our sidecar, in a hidden
+    folder beside ``out`` renamed to ``out`` when both succeed (a killed merge leaves no half dataset)."""
+    partial = out.with_name(f".{out.name}.partial")
+    shutil.rmtree(partial, ignore_errors=True)
+    names = [f"local/{source.name}" for source in sources]
+    _run([_bin("lerobot-edit-dataset"), f"--new_repo_id=local/{out.name}", f"--new_root={partial}",
+          "--operation.type=merge", f"--operation.repo_ids={json.dumps(names)}",
+          f"--operation.roots={json.dumps([str(s) for s in sources])}"], log, what)
+    _run([_bin("lerobot-lang"), "repair", "--root", str(partial),
+          *(part for source in sources for part in ("--from", str(source)))], log.with_suffix(".repair.log"), what)
+    partial.rename(out)
 
 
 def last_checkpoint(run_dir: Path) -> Path | None:

@@ -56,8 +56,10 @@ def test_every_shipped_table_config_loads_and_names_existing_train_configs():
         spec = load_table(path)
         for recipe in spec.policies.values():
             assert recipe.config is None or (REPO / recipe.config).is_file(), (path, recipe.config)
-        budgets = {r.minutes for r in spec.policies.values() if r.a2c is None}
+        budgets = {r.minutes for r in spec.policies.values() if r.a2c is None and r.steps is None}
         assert budgets <= {45.0}, (path, budgets)  # issue 16: the same budget for every row, <= 45 CPU-minutes
+    counter = load_table(REPO / "configs" / "eval" / "rvlnbert_vs_lp.yaml").policies["rvlnbert_counter"]
+    assert counter.steps == 14_400  # the updates the plain rvlnbert row made in its 45 minutes (RESULTS.md)
 
 
 @pytest.mark.parametrize(("text", "message"), [
@@ -70,6 +72,8 @@ def test_every_shipped_table_config_loads_and_names_existing_train_configs():
     (TINY + "order: [lp, act]\n", "field 'order' names no policy"),
     (TINY + "colour: red\n", "unknown field(s) ['colour']"),
     ("a: [", "not valid YAML"),
+    (TINY.replace("datasets:\n", "datasets:\n  both: {merge: [pick_2]}\n"), "'datasets.both.merge' must be a list of two"),
+    (TINY.replace("datasets:\n", "datasets:\n  both: {merge: [pick_2, pick_9]}\n"), "'datasets.both.merge' names no other"),
 ])
 def test_a_bad_table_config_names_the_file_and_field(tmp_path, text, message):
     path = write(tmp_path, text)
@@ -84,6 +88,33 @@ def test_recipes_share_a_build_only_when_they_are_the_same(tmp_path):
         "camera_size: 32x32}", "camera_size: 32x32, workers: 2}"))), "pick_2")  # workers do not change the data
     assert dataset_folder(one, "pick_2") != dataset_folder(load_table(write(tmp_path, TINY.replace(
         "seed: 0", "seed: 1"))), "pick_2")
+
+
+def test_a_merged_dataset_holds_its_sources_episodes_and_task_specs(tmp_path):
+    """A counter-order set merged into the benign one (issue 16: rvlnbert trained for counter-orders):
+    lerobot's merge, our sidecar repaired, published only when complete."""
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_lang.sidecar import read_episode_entries
+
+    text = TINY.replace("datasets:\n", "datasets:\n  counter_1: {task: pick, episodes: 1, seed: 5, camera_size: 32x32, "
+                                        "protocol: interjection}\n  both: {merge: [pick_2, counter_1]}\n")
+    config = write(tmp_path, text)
+    spec = load_table(config)
+    cmd = [str(CLI), "bench", "table", "--config", str(config), "--out", str(tmp_path / "tables" / "t"), "--datasets-only"]
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    assert result.returncode == 0, result.stderr[-3000:]
+    paths = {name: tmp_path / "tables" / "data" / dataset_folder(spec, name) for name in spec.datasets}
+    assert all((path / "meta" / "info.json").is_file() for path in paths.values())
+    assert f"both: {paths['both'].resolve()}" in result.stdout and not (tmp_path / "tables" / "t").exists()
+    merged = LeRobotDataset("local/both", root=paths["both"], video_backend="pyav")
+    assert merged.num_episodes == 3 and len(merged) == sum(
+        LeRobotDataset(f"local/{n}", root=paths[n]).num_frames for n in ("pick_2", "counter_1"))
+    entries = read_episode_entries(paths["both"])
+    assert [bool(e["interjections"]) for e in entries] == [False, False, True]
+    assert len(merged.meta.episodes[2]["tasks"]) == 2  # the counter-order episode's frames carry both commands
+    assert not list((tmp_path / "tables" / "data").glob(".*partial*"))
+    assert dataset_folder(spec, "both") != dataset_folder(load_table(write(tmp_path, text.replace("seed: 5", "seed: 6"))), "both")
 
 
 def test_a_cell_carries_the_wilson_interval_and_recovery_counts_only_hit_episodes():
