@@ -537,7 +537,7 @@ def run_ers_table(spec: TableSpec, out: Path) -> dict:
         _run([*ers, "generate", "--out", str(out / split), "--scenes", str(scenes), "--seed", str(seed),
               "--workers", str(e["workers"]), "--approach-frame", str(e["approach_frame"]), "--cache", str(cache)],
              out / "logs" / f"generate_{split}.log", f"ers generate ({split})")
-    model = out / f"model_trees{e['trees']}_leaf{e['leaf']}.skops"  # a changed forest is a new model
+    model = out / f"model_scenes{e['train_scenes']}_trees{e['trees']}_leaf{e['leaf']}.skops"  # a changed forest or training set is a new model
     if not model.is_file():
         _run([*ers, "train", "--data", str(out / "train"), "--min-samples-leaf", str(e["leaf"]), "--trees",
               str(e["trees"]), "--out", str(model)], out / "logs" / "train.log", "ers train")
