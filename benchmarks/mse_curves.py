@@ -57,7 +57,8 @@ def main() -> None:
         run, log = paths.rsplit(":", 1)
         train = training_curve(Path(log), args.log_freq)
         val = validation_curve(Path(run), args.val_root, args.stride, args.key)
-        curves[label] = {"train": dict(zip(("steps", "values"), train)), "validation": dict(zip(("steps", "values"), val))}
+        curves[label] = {"train": dict(zip(("steps", "values"), train, strict=True)),
+                         "validation": dict(zip(("steps", "values"), val, strict=True))}
         ax.plot(*train, color=f"C{i}", alpha=0.6, label=f"{label}: training")
         ax.plot(*val, "o-", color=f"C{i}", label=f"{label}: validation")
     ax.set_xlabel("lerobot-train step")

@@ -69,6 +69,9 @@ class BuildReport:
         )
 
 
+BENIGN = Protocol()  # the default protocol (frozen): no clutter, disturbance, interjection ...
+
+
 def build_sim(
     task: str,
     episodes: int,
@@ -76,7 +79,7 @@ def build_sim(
     out: Path,
     scale: ScaleOut = IN_PROCESS,
     camera_size: tuple[int, int] = (128, 128),
-    protocol: Protocol = Protocol(),
+    protocol: Protocol = BENIGN,
     overwrite: bool = False,
     episode_source: EpisodeSource | None = None,
     repo_id: str | None = None,

@@ -113,7 +113,7 @@ def edit(operation: str, name: str, source: Path, out: Path) -> tuple[list[Path]
                             "--operation.repo_ids", str([f"{repo_id}_b", f"{repo_id}_a"]),
                             "--operation.roots", str([str(r) for r in roots])))
         else:
-            merge_datasets([LeRobotDataset(f"{repo_id}_{p}", root=r, video_backend="pyav") for p, r in zip("ba", roots)],
+            merge_datasets([LeRobotDataset(f"{repo_id}_{p}", root=r, video_backend="pyav") for p, r in zip("ba", roots, strict=True)],
                            "local/merged", output_dir=merged)
         return [merged], jobs
     if cli:

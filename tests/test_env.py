@@ -181,7 +181,7 @@ def test_visual_distractor_crosses_the_view_without_touching_anything():
     assert gorilla_position(path, path["t0"] - 1)[0] > 5  # parked out of view before and after its crossing
     objects_before = [env.sim.object_pos(k).copy() for k in range(len(env.scene))]
     frames = {}
-    for t in range(path["t0"] + path["steps"] // 2):
+    for _ in range(path["t0"] + path["steps"] // 2):
         obs, *_ = env.step(env.home.tolist() + [0.0])  # the arm holds still at home
         frames[env.t] = obs["pixels"]["top"].astype(int)
     assert np.abs(frames[env.t] - frames[1]).mean() > 2  # the box is in the picture mid-crossing

@@ -120,7 +120,7 @@ def test_minimal_unique_descriptions_and_features(cases):
         for sentence in (canonical, *paraphrases):
             phrases = noun_phrases(sentence)
             assert [kind for kind, _ in phrases] == [scene[i].kind for i in indices], sentence
-            for key, index, (kind, adjectives) in zip(keys, indices, phrases):
+            for key, index, (kind, adjectives) in zip(keys, indices, phrases, strict=True):
                 target = scene[index]
                 same_kind = [o for o in scene if o.kind == kind]
                 assert [o for o in same_kind if all(getattr(o, a) == v for a, v in adjectives.items())] == [target]

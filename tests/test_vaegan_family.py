@@ -317,7 +317,7 @@ def test_trained_attention_follows_the_task_and_ignores_clutter():
         assert attended_change.abs().mean() < 0.2 * (ea - eac).abs().mean()
         # Both cups in one frame: the red task attends the red cup more, the blue task the blue one.
         right = 0
-        for i in range(16):
+        for _ in range(16):
             red_at, blue_at = (CORNERS[s] for s in torch.randperm(4, generator=g)[:2].tolist())
             image = torch.zeros(1, 3, 32, 32)
             image[:, :, 14:18, 8:24] = 0.5

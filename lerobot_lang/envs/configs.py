@@ -77,7 +77,7 @@ class LangTabletopEnvConfig(EnvConfig):
         if self.detector != "oracle" and not (Path(self.detector) / "model.safetensors").is_file():
             raise ValueError(f"--env.detector must be 'oracle' or a folder written by lerobot-lang detect train, "
                              f"got {self.detector!r}")
-        self.protocol  # validates the protocol fields
+        _ = self.protocol  # validates the protocol fields
         shape = (self.observation_height, self.observation_width, 3)
         self.features = {
             ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(7,)),

@@ -8,6 +8,7 @@ where object positions are given in the robot frame. The arm uses the UR5's link
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -303,7 +304,7 @@ def _clutter_geoms(kind: str, rgba: str) -> str:
     if kind == "ring":
         pts = [(0.055 * np.cos(a), 0.055 * np.sin(a)) for a in np.linspace(0, 2 * np.pi, 7)]
         return "".join(f'<geom type="capsule" fromto="{_fmt([*p, 0.012, *q, 0.012])}" size="0.012" mass="0.03" {rgba}/>'
-                       for p, q in zip(pts[:-1], pts[1:]))
+                       for p, q in itertools.pairwise(pts))
     if kind == "dumbbell":
         return (f'<geom type="capsule" fromto="-0.06 0 0.02 0.06 0 0.02" size="0.012" mass="0.1" {rgba}/>'
                 f'<geom type="sphere" size="0.028" pos="-0.07 0 0.028" mass="0.1" {rgba}/>'

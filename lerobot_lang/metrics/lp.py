@@ -17,7 +17,7 @@ from .episode import N_JOINTS, InteractionResult
 FEATURE_ORDER = ("None", "C", "S", "F", "C+S", "C+F", "S+F", "C+S+F")
 METRICS = ("Pick", "Pour", "Seq", "Dtc", "PIn", "QDif", "MAE", "Dst") + FEATURE_ORDER
 LP_PAPER = dict(zip(METRICS, (0.98, 0.85, 0.84, 0.94, 0.94, 0.88, 0.05, 4.85,
-                              0.83, 0.83, 0.85, 1.00, 0.88, 1.00, 0.70, 0.89)))
+                              0.83, 0.83, 0.85, 1.00, 0.88, 1.00, 0.70, 0.89), strict=True))
 _LABELS = {"Seq": "Seq (pick and pour)", "Dtc": "Dtc (target detected)", "PIn": "PIn (balls in target)",
            "QDif": "QDif (amount)", "MAE": "MAE (rad)", "Dst": "Dst (cm)"}
 
@@ -97,7 +97,7 @@ def quantity_difference(results: list[InteractionResult]) -> float:
     centre = {a: np.mean(s) for a, s in shares.items()}
     rates = []
     for own, other in (("little", "all"), ("all", "little")):
-        hits = [r.success and abs(s - centre[own]) < abs(s - centre[other]) for r, s in zip(groups[own], shares[own])]
+        hits = [r.success and abs(s - centre[own]) < abs(s - centre[other]) for r, s in zip(groups[own], shares[own], strict=True)]
         rates.append(np.mean(hits))
     return float(np.mean(rates))
 

@@ -198,7 +198,7 @@ class VaeGanMdnFramework(PreTrainedPolicy):
             length = self.config.sequence_length
             self._window = (z.expand(-1, length, -1), state.expand(-1, length, -1))
         else:
-            self._window = tuple(torch.cat([held[:, 1:], new], dim=1) for held, new in zip(self._window, (z, state)))
+            self._window = tuple(torch.cat([held[:, 1:], new], dim=1) for held, new in zip(self._window, (z, state), strict=True))
         return self._window
 
     def select_action(self, batch: dict, **kwargs) -> torch.Tensor:
