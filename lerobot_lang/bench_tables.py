@@ -29,7 +29,7 @@ import math
 import shutil
 import subprocess
 import sys
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from lerobot_lang.errors import InputError, SubprocessFailed, last_error_line
@@ -375,16 +375,23 @@ def drop_earlier_checkpoints(run_dir: Path) -> None:
             shutil.rmtree(folder)
 
 
+def scored_tables(spec: TableSpec, out: Path, episodes: int) -> dict[str, dict] | None:
+    """A row's saved bench_lp tables in ``out`` when every column's protocol has ``episodes``, else None."""
+    saved = out / "results.json"
+    if not saved.is_file():
+        return None
+    tables = json.loads(saved.read_text())["protocols"]
+    complete = all(tables.get(p, {}).get("episodes") == episodes for p in dict.fromkeys(spec.columns.values()))
+    return tables if complete else None
+
+
 def score_policy(spec: TableSpec, name: str, checkpoint: Path, out: Path, episodes: int) -> dict[str, dict]:
     """bench_lp's table of each column's protocol for one row, kept in ``out`` and reused when complete."""
     from lerobot_lang.bench import bench_lp
 
     protocols = list(dict.fromkeys(spec.columns.values()))
-    saved = out / "results.json"
-    if saved.is_file():
-        tables = json.loads(saved.read_text())["protocols"]
-        if all(tables.get(p, {}).get("episodes") == episodes for p in protocols):
-            return tables
+    if (tables := scored_tables(spec, out, episodes)) is not None:
+        return tables
     out.mkdir(parents=True, exist_ok=True)
     command = f"lerobot-lang bench table {spec.source} (row {name})"
     return bench_lp(checkpoint, out, protocols, spec.task, episodes, 1, list(spec.eval_args), command=command)
@@ -428,13 +435,16 @@ def _step_difference(a: dict, b: dict) -> dict:
 
 
 def run_table(spec: TableSpec, out: Path, episodes: int | None = None, data_root: Path | None = None,
-              rows: list[str] | None = None) -> dict | None:
+              rows: list[str] | None = None, scored_only: bool = False) -> dict | None:
     """Build (under ``data_root``, default ``out/../data``, shared by tables), train, score and tabulate
     ``spec`` under ``out``; returns what ``table.json`` holds. With ``rows``, only those rows (and the
     rows they fine-tune) are trained and scored, e.g. one per core or machine, and no table is written
-    (None); a later run without ``rows`` reuses them."""
+    (None); a later run without ``rows`` reuses them. ``scored_only`` builds, trains and scores nothing:
+    it tabulates the rows already scored under ``out`` and names the others as not run."""
     if spec.ers is not None:
         return run_ers_table(spec, out)
+    if scored_only:
+        return tabulate_scored_rows(spec, out, episodes or spec.episodes)
     from tqdm import tqdm
 
     unknown = sorted(set(rows or []) - set(spec.policies))
@@ -451,18 +461,36 @@ def run_table(spec: TableSpec, out: Path, episodes: int | None = None, data_root
         for name in tqdm(rows, desc="scoring", unit="policy"):
             score_policy(spec, name, checkpoints[name], out / "eval" / name, episodes)
         return None
-    cells: dict[str, dict] = {}
-    for name in tqdm(spec.policies, desc="scoring", unit="policy"):
-        tables = score_policy(spec, name, checkpoints[name], out / "eval" / name, episodes)
-        cells[name] = {column: {metric: cell(tables[protocol], metric) for metric in spec.metrics}
-                       | {"disturbed_episodes": round(tables[protocol]["disturbed"] * tables[protocol]["episodes"])}
-                       for column, protocol in spec.columns.items()}
-    report = {"table": spec.name, "title": spec.title, "config": str(spec.source), "task": spec.task,
-              "episodes": episodes, "eval_seed": 100_000, "columns": spec.columns, "metrics": list(spec.metrics),
-              "checkpoints": {name: str(path) for name, path in checkpoints.items()},
-              "cells": cells, "paper": spec.paper, "ordering": ordering(spec, cells, spec.metrics[0])}
+    tables = {name: score_policy(spec, name, checkpoints[name], out / "eval" / name, episodes)
+              for name in tqdm(spec.policies, desc="scoring", unit="policy")}
+    report = _report(spec, episodes, checkpoints, tables)
     write_table(report, out, spec)
     return report
+
+
+def tabulate_scored_rows(spec: TableSpec, out: Path, episodes: int) -> dict:
+    """The table of the rows already scored under ``out`` (``bench table --scored-only``), the others named."""
+    tables = {name: t for name in spec.policies if (t := scored_tables(spec, out / "eval" / name, episodes))}
+    if not tables:
+        raise InputError(f"{out / 'eval'}: no row of {spec.source} is scored with {episodes} episodes yet")
+    view = replace(spec, policies={n: r for n, r in spec.policies.items() if n in tables},
+                   order=tuple(r for r in spec.order if r in tables))
+    checkpoints = {name: spec.policies[name].checkpoint or last_checkpoint(out / "train" / name) for name in tables}
+    report = _report(view, episodes, checkpoints, tables) | {"not_run": [n for n in spec.policies if n not in tables]}
+    write_table(report, out, view)
+    return report
+
+
+def _report(spec: TableSpec, episodes: int, checkpoints: dict[str, Path | None], tables: dict[str, dict]) -> dict:
+    """What ``table.json`` holds: every row's cells (from its bench_lp tables) and the ordering verdicts."""
+    cells = {name: {column: {metric: cell(tables[name][protocol], metric) for metric in spec.metrics}
+                    | {"disturbed_episodes": round(tables[name][protocol]["disturbed"] * tables[name][protocol]["episodes"])}
+                    for column, protocol in spec.columns.items()}
+             for name in spec.policies}
+    return {"table": spec.name, "title": spec.title, "config": str(spec.source), "task": spec.task,
+            "episodes": episodes, "eval_seed": 100_000, "columns": spec.columns, "metrics": list(spec.metrics),
+            "checkpoints": {name: str(path) for name, path in checkpoints.items()},
+            "cells": cells, "paper": spec.paper, "ordering": ordering(spec, cells, spec.metrics[0])}
 
 
 def _with_dependencies(spec: TableSpec, rows: list[str]) -> list[str]:
@@ -516,6 +544,8 @@ def markdown(report: dict, spec: TableSpec) -> str:
                      f"({spec.metrics[0]}): point estimates {'rise' if verdict['rises'] else 'do not rise'}; "
                      f"95 % intervals {'apart' if verdict['separated'] else 'overlap'}; each step's change "
                      + ", ".join(_fmt_change(step) for step in verdict.get("steps", [])) + ".")
+    if report.get("not_run"):
+        lines.append(f"\nNot run yet (`--scored-only` tabulated the scored rows): {', '.join(report['not_run'])}.")
     return "\n".join(lines) + "\n"
 
 

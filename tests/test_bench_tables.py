@@ -181,3 +181,12 @@ def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):
     assert (out / "eval" / "lp" / "results.json").stat().st_mtime == stamp
     wrong = subprocess.run([*cmd, "--rows", "act"], capture_output=True, text=True, timeout=600, cwd=REPO)
     assert wrong.returncode == 2 and "--rows: ['act'] not in" in wrong.stderr
+    # --scored-only: with a second row not run yet, the table holds the scored row and names the other
+    (tmp_path / "two").mkdir()
+    two = write(tmp_path / "two", TINY.replace("policies:\n", "policies:\n  lp2: {label: LP2, config: "
+                                                 "configs/train/lp_tabletop_pick.yaml, dataset: pick_2, steps: 3}\n"))
+    partial = subprocess.run([str(CLI), "bench", "table", "--config", str(two), "--out", str(out), "--scored-only"],
+                             capture_output=True, text=True, timeout=600, cwd=REPO)
+    assert partial.returncode == 0, partial.stderr[-3000:]
+    assert "| LP | " in partial.stdout and "Not run yet" in partial.stdout and "lp2" in partial.stdout
+    assert json.loads((out / "table.json").read_text())["not_run"] == ["lp2"] and not (out / "train" / "lp2").exists()

@@ -45,6 +45,9 @@ def add_parser(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--rows", default=None, metavar="NAMES",
                         help="table: train and score only these comma-separated rows (e.g. one per core or "
                         "machine); a later run without --rows reuses them and writes the table")
+    parser.add_argument("--scored-only", action="store_true",
+                        help="table: build, train and score nothing; write DIR/table.{md,json} from the rows "
+                        "already scored there (the others named as not run), e.g. a look at a table in progress")
     parser.add_argument("--datasets-only", action="store_true",
                         help="table: build the config's datasets (under DIR/../data) and stop, e.g. while other "
                         "cores train rows, so that a later run only trains and scores")
@@ -108,13 +111,15 @@ def run_table(args: argparse.Namespace) -> int:
     spec = load_table(args.config)
     out = args.out or Path("outputs") / "tables" / spec.name
     rows = [r.strip() for r in args.rows.split(",") if r.strip()] if args.rows else None
+    if args.scored_only and (rows or args.datasets_only):
+        raise InputError("--scored-only tabulates what is there: it takes neither --rows nor --datasets-only")
     if args.datasets_only:
         from lerobot_lang.bench_tables import ensure_datasets
 
         for name, path in ensure_datasets(spec, out.parent / "data").items():
             print(f"{name}: {path.resolve()}")
         return 0
-    if run_spec(spec, out, args.episodes, rows=rows) is None:
+    if run_spec(spec, out, args.episodes, rows=rows, scored_only=args.scored_only) is None:
         print(f"rows {', '.join(rows)} trained and scored under {out.resolve()}; run without --rows for the table")
         return 0
     print((out / "table.md").read_text())
