@@ -1,0 +1,68 @@
+"""The ERS estimator against the brute force, both timed in this one process (issue 16: ≥ 1000 ×).
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ers_speed.py --data outputs/ers_ring/test \
+        --model outputs/ers_ring/model_trees50_leaf20.skops --cache outputs/ers_ring/cache --brute 9
+
+``ers evaluate`` divides the brute-force seconds stored with each label (timed when the label was
+made, under whatever shared the cores then) by the estimator's seconds timed now. Here both run in
+the same process, one after the other, on the same core: the estimator (features, then the trees;
+each part best of ``--repeats``) on every scene of ``--data``, and the brute force (``scene_cdgt``
+with the cached empty-scene table) on ``--brute`` of them, spread over the obstacle counts. Prints
+each part's mean per scene and the ratio of the means.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lerobot_lang.ers.cdgt import GraspTable, scene_cdgt
+from lerobot_lang.ers.dataset import load_generation_config, load_labels
+from lerobot_lang.ers.estimator import ErsEstimator
+from lerobot_lang.ers.features import feature_matrix
+from lerobot_lang.ers.scene import grid_points
+
+
+def best_seconds(fn, repeats: int) -> float:
+    best = np.inf
+    for _ in range(repeats):
+        start = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - start)
+    return best
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", type=Path, required=True, help="a labelled generation folder (the test scenes)")
+    parser.add_argument("--model", type=Path, required=True, help="an `ers train` model (.skops)")
+    parser.add_argument("--cache", type=Path, required=True, help="the folder of the empty-scene grasp table")
+    parser.add_argument("--brute", type=int, default=9, help="scenes to brute-force again (default 9)")
+    parser.add_argument("--repeats", type=int, default=5, help="estimator timings per scene; the best counts")
+    args = parser.parse_args()
+    config, _ = load_generation_config(args.data)
+    table = GraspTable.load(args.cache / f"empty_{config.key()}.npz")
+    table.config = config
+    estimator = ErsEstimator.load(args.model)
+    points = grid_points(config.grid_n, config.grid_half)
+    labels = load_labels(args.data)
+    features_s, trees_s = [], []
+    for label in labels:
+        x = feature_matrix(estimator.feature_names, label.scene, points)
+        features_s.append(best_seconds(lambda s=label.scene: feature_matrix(estimator.feature_names, s, points),
+                                       args.repeats))
+        trees_s.append(best_seconds(lambda x=x: estimator.predict(x), args.repeats))
+    chosen = [labels[i] for i in np.linspace(0, len(labels) - 1, min(args.brute, len(labels))).round().astype(int)]
+    brute_s = [scene_cdgt(label.scene, table).seconds for label in chosen]
+    estimate = np.mean(features_s) + np.mean(trees_s)
+    print(f"{len(labels)} scenes: features {1e3 * np.mean(features_s):.2f} ms + trees {1e3 * np.mean(trees_s):.2f} ms "
+          f"= {1e3 * estimate:.2f} ms a scene; brute force {np.mean(brute_s):.2f} s a scene "
+          f"({len(chosen)} scenes, obstacles {[c.n_obstacles for c in chosen]}); "
+          f"ratio {np.mean(brute_s) / estimate:.0f} x")
+
+
+if __name__ == "__main__":
+    main()
