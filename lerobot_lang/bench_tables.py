@@ -130,6 +130,7 @@ def load_table(path: Path) -> TableSpec:
             if source not in datasets or source == recipe.name:
                 raise InputError(f"{path}: field 'datasets.{recipe.name}.{field_name}' names no other dataset of the "
                                  f"file ({source!r})")
+    _refuse_circles(path, datasets)
     policies = {key: _policy(where, key, value, datasets)
                 for key, value in where.mapping(raw.get("policies"), "policies").items()}
     for recipe in policies.values():
@@ -192,6 +193,18 @@ class _Where:
         return float(value)
 
 
+def _refuse_circles(path: Path, datasets: dict[str, DatasetRecipe]) -> None:
+    """Every dataset must be made from datasets that are not, in turn, made from it."""
+    def walk(name: str, chain: tuple[str, ...]) -> None:
+        if name in chain:
+            raise InputError(f"{path}: field 'datasets': {' -> '.join((*chain, name))} make a circle")
+        for source in datasets[name].sources:
+            walk(source, (*chain, name))
+
+    for name in datasets:
+        walk(name, ())
+
+
 def _dataset(where: _Where, name: str, value) -> DatasetRecipe:
     value = where.mapping(value, f"datasets.{name}")
     if "augment_asor" in value:
@@ -200,8 +213,8 @@ def _dataset(where: _Where, name: str, value) -> DatasetRecipe:
     if "merge" in value:
         where.only(value, f"datasets.{name}", {"merge"})
         merged = where.texts(value["merge"], f"datasets.{name}.merge")
-        if len(set(merged)) < 2:
-            raise where.fail(f"datasets.{name}.merge", "a list of two or more datasets", merged)
+        if len(merged) < 2 or len(set(merged)) != len(merged):
+            raise where.fail(f"datasets.{name}.merge", "a list of two or more different datasets", merged)
         return DatasetRecipe(name, merge=tuple(merged))
     where.only(value, f"datasets.{name}", set(BUILD_FLAGS))
     for key in ("task", "episodes"):
@@ -278,14 +291,12 @@ def ensure_datasets(spec: TableSpec, root: Path) -> dict[str, Path]:
     paths = {name: root / dataset_folder(spec, name) for name in spec.datasets}
     done: set[str] = set()
 
-    def ensure(name: str, chain: tuple[str, ...] = ()) -> None:
-        if name in chain:
-            raise InputError(f"{spec.source}: datasets {' -> '.join((*chain, name))} make a circle")
+    def ensure(name: str) -> None:  # load_table refused circles
         if name in done:
             return
         recipe = spec.datasets[name]
         for source in recipe.sources:
-            ensure(source, (*chain, name))
+            ensure(source)
         if not (paths[name] / "meta" / "info.json").is_file():
             log = root / "logs" / f"{paths[name].name}.log"
             if recipe.merge:

@@ -74,6 +74,7 @@ def test_every_shipped_table_config_loads_and_names_existing_train_configs():
     ("a: [", "not valid YAML"),
     (TINY.replace("datasets:\n", "datasets:\n  both: {merge: [pick_2]}\n"), "'datasets.both.merge' must be a list of two"),
     (TINY.replace("datasets:\n", "datasets:\n  both: {merge: [pick_2, pick_9]}\n"), "'datasets.both.merge' names no other"),
+    (TINY.replace("datasets:\n", "datasets:\n  a: {merge: [pick_2, b]}\n  b: {merge: [pick_2, a]}\n"), "a -> b -> a make a circle"),
 ])
 def test_a_bad_table_config_names_the_file_and_field(tmp_path, text, message):
     path = write(tmp_path, text)
