@@ -6,7 +6,9 @@ once (:meth:`EpisodeCache.from_dataset`: the data parquet files under ``dataset_
 episode entries of its sidecar, read by :mod:`lerobot_lang.sidecar`) and :meth:`EpisodeCache.draw`
 turns each sampled frame's ``episode_index`` into its whole episode. lerobot samples frames
 uniformly, so an episode is drawn in proportion to its length. FCVN and rvlnbert keep only each
-episode's first frame (:func:`first_frame_cache`) for LP's per-episode targets.
+episode's first frame (:func:`first_frame_cache`) for LP's per-episode targets; rvlnbert asks for the
+target in force at each sample's frame (:meth:`EpisodeCache.target_slots_at`: after a counter-order,
+the interjection's).
 
 Per episode, following LP's preprocessing (§1.6): the targets are the dataset's ``action`` rows
 (the commanded next joint state: what LP's rolled-by-one state is for), min-max normalised with
