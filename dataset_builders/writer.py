@@ -371,7 +371,11 @@ def _check_record(record: EpisodeRecord, features: dict, index: int) -> None:
 
 def _add_episode(dataset: LeRobotDataset, record: EpisodeRecord, uid: int) -> None:
     episode_uid = np.array([uid], dtype=np.int64)
-    for t, task in enumerate(record.frame_tasks()):
+    tasks = record.frame_tasks()
+    # lerobot registers an episode's new tasks in set order (a new task_index per hash seed when an
+    # interjection adds two): registered here first, in frame order, they get the same index every build
+    dataset.meta.save_episode_tasks(list(dict.fromkeys(tasks)))
+    for t, task in enumerate(tasks):
         frame = {key: array[t] for key, array in record.frames.items()}
         dataset.add_frame({**frame, sidecar.EPISODE_UID_FEATURE: episode_uid, "task": task})
     dataset.save_episode()

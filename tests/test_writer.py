@@ -104,7 +104,9 @@ def test_a_frames_task_is_the_instruction_in_force_there(records, dataset_root):
     assert ds[interjection.frame - 1]["task"] == first.task
     assert ds[interjection.frame]["task"] == ds[first.length - 1]["task"] == interjection.text
     assert ds[first.length]["task"] == records[1].task  # the next episode starts on its own task
-    assert list(ds.meta.episodes[0]["tasks"]) == [first.task, interjection.text]
+    assert sorted(ds.meta.episodes[0]["tasks"]) == sorted([first.task, interjection.text])  # lerobot keeps no order
+    # task indices in frame order, whatever the hash seed (lerobot's own registration goes by a set)
+    assert ds[interjection.frame - 1]["task_index"] + 1 == ds[interjection.frame]["task_index"]
 
 
 def test_task_spec_sidecar(records, dataset_root):
