@@ -266,7 +266,7 @@ def read_normalization(path: Path) -> dict:
     """LP's ``normalization_v2.pkl`` (``values[0]`` = min, ``values[1]`` = max): only with --allow-pickle."""
     try:
         with path.open("rb") as f:
-            values = np.asarray(pickle.load(f), dtype=np.float64)  # noqa: S301 (the user allowed it)
+            values = np.asarray(pickle.load(f), dtype=np.float64)  # unpickling: the user allowed it (--allow-pickle)
     except Exception as error:  # a pickle can raise anything
         raise SourceError(f"{path}: cannot read the normalisation pickle: {error}") from error
     if values.ndim != 2 or values.shape[0] != 2 or not np.isfinite(values).all():
