@@ -20,12 +20,14 @@ Arms read their config from ``configs/train/<type>_tabletop_pick_cpu.yaml`` (the
 default``: ``configs/train/<type>_tabletop_pick.yaml``, the sizes before the presets). The dataset is
 built at 64x64 (the presets' size; the default FCVN resizes to its 128, the default VAE-GAN family
 trains at 64x64). Prints one JSON line per arm and
-a Markdown table at the end.
+a Markdown table at the end, with each arm's loading ratio (issue 15, item 2: samples loaded per second
+over training samples/s). ``--image-storage video,png`` runs every arm on both storages of the same build.
 """
 
 from __future__ import annotations
 
 import argparse
+import itertools
 import json
 import os
 import re
@@ -104,13 +106,16 @@ def _config_batch(config: Path | None) -> int:
     return int(match[1]) if match else 8
 
 
-def build_data(root: Path, episodes: int, side: int) -> tuple[Path, Path]:
-    data, asor = root / f"pick_{side}", root / f"pick_{side}_asor"
+def build_data(root: Path, episodes: int, side: int, storage: str = "video") -> tuple[Path, Path]:
+    """The pick build (``build sim --image-storage storage``) and its ASOR copy, under ``root``."""
+    name = f"pick_{side}" if storage == "video" else f"pick_{side}_{storage}"  # the video name as earlier --keep runs
+    data, asor = root / name, root / f"{name}_asor"
     if (asor / "meta" / "info.json").is_file():  # kept by an earlier --keep run
         return data, asor
     lerobot_lang = str(BIN / "lerobot-lang")
     subprocess.run([lerobot_lang, "build", "sim", "--task", "pick", "--episodes", str(episodes), "--seed", "0",
-                    "--out", str(data), "--camera-size", f"{side}x{side}"], check=True, capture_output=True)
+                    "--out", str(data), "--camera-size", f"{side}x{side}", "--image-storage", storage],
+                   check=True, capture_output=True)
     subprocess.run([lerobot_lang, "augment", "asor-clutter", "--root", str(data), "--out", str(asor), "--sprites", "sim",
                     "--seed", "0"], check=True, capture_output=True)
     return data, asor
@@ -126,6 +131,8 @@ def main() -> None:
     parser.add_argument("--log-every", type=int, default=20)
     parser.add_argument("--batch-size", type=int, default=None, help="override every arm's batch size")
     parser.add_argument("--keep", type=Path, default=None, help="build the datasets here and keep them")
+    parser.add_argument("--image-storage", default="video",
+                        help="comma-separated build sim --image-storage values, e.g. video,png: every arm on each")
     parser.add_argument("--num-workers", type=int, default=None,
                         help="lerobot-train's --num_workers for every arm (default: the config's, 0)")
     args = parser.parse_args()
@@ -134,23 +141,31 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         os.environ.setdefault("LEROBOT_LANG_FRAME_CACHE", str(Path(tmp) / "frame_cache"))
         root = args.keep or Path(tmp)
-        built: dict[int, tuple[Path, Path]] = {}
-        for preset in presets:
-            for arm in args.arms.split(","):
-                side = 64
-                if side not in built:
-                    built[side] = build_data(root, args.episodes, side)
-                data = built[side][1] if arm in ASOR_DATA else built[side][0]
-                for processes in map(int, args.processes.split(",")):
-                    row = train_rate(arm, preset, data, side, args.steps, args.log_every, args.batch_size,
-                                     Path(tmp) / f"train_{preset}_{arm}_{processes}", args.num_workers, processes)
-                    print(json.dumps(row), flush=True)
-                    rows.append(row)
-    print("\n| type | preset | frames | batch | processes | workers | update ms | data ms | samples/s |\n"
-          "|---|---|---:|---:|---:|---:|---:|---:|---:|")
+        built: dict[tuple[int, str], tuple[Path, Path]] = {}
+        side = 64
+        for preset, arm, storage in itertools.product(presets, args.arms.split(","), args.image_storage.split(",")):
+            if (side, storage) not in built:
+                built[side, storage] = build_data(root, args.episodes, side, storage)
+            data = built[side, storage][1] if arm in ASOR_DATA else built[side, storage][0]
+            for processes in map(int, args.processes.split(",")):
+                row = train_rate(arm, preset, data, side, args.steps, args.log_every, args.batch_size,
+                                 Path(tmp) / f"train_{preset}_{arm}_{storage}_{processes}", args.num_workers, processes)
+                row["storage"] = storage
+                print(json.dumps(row), flush=True)
+                rows.append(row)
+    print(markdown_table(rows))
+
+
+def markdown_table(rows: list[dict]) -> str:
+    """The rows as a Markdown table; ``loading ×``: samples loaded per second (batch / data time) over
+    the arm's training samples/s, the ratio issue 15's item 2 sets at >= 5."""
+    lines = ["| type | preset | storage | frames | batch | processes | workers | update ms | data ms | samples/s | loading × |",
+             "|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|"]
     for r in rows:
-        print(f"| {r['arm']} | {r['preset']} | {r['side']}² | {r['batch_size']} | {r['processes']} | {r['num_workers']} | "
-              f"{r['updt_ms']} | {r['data_ms']} | {r['samples_per_s']} |")
+        ratio = (r["updt_ms"] + r["data_ms"]) / r["data_ms"] if r["data_ms"] else float("inf")
+        lines.append(f"| {r['arm']} | {r['preset']} | {r['storage']} | {r['side']}² | {r['batch_size']} | {r['processes']} | "
+                     f"{r['num_workers']} | {r['updt_ms']} | {r['data_ms']} | {r['samples_per_s']} | {ratio:.1f} |")
+    return "\n" + "\n".join(lines)
 
 
 if __name__ == "__main__":
