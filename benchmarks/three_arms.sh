@@ -10,6 +10,7 @@
 #   OUT=outputs/three_arms TYPE=fcvn_language MINUTES=15 bash benchmarks/three_arms.sh
 # The ASOR types train on each dataset's `augment asor-clutter --sprites sim` copy, and their DAgger
 # rounds on the aggregate's copy (`dagger --augment asor`).
+# Also scored: c_base, arm (c)'s start alone (what the DAgger rounds added to it).
 # Knobs: TYPE (fcvn_language | fcvn_attention | vaegan_mdn | tfa | rvlnbert | asor_ia | asor_ea | act), DEMOS (350), MINUTES (15),
 # EVAL (100), NOISE (0.02), ROUNDS (2), ROLLOUTS (20), SIDE (64). Arms (a) and (b) train side by side
 # (one core each, OMP_NUM_THREADS=1). Writes $OUT/results.{md,json} and $OUT/curves.png (training loss).
@@ -77,6 +78,8 @@ $BIN/lerobot-lang dagger --policy "$OUT/train/c_base/checkpoints/last/pretrained
   --train-arg=--dataset.video_backend=frame_cache --train-arg=--batch_size="$BATCH" --train-arg=--save_freq=1000000 > "$OUT/logs/dagger.log" 2>&1
 echo "c: whole arm $(( ($(date +%s) - START) / 60 )) min of one core (budget $MINUTES)" | tee "$OUT/logs/c_budget.txt"
 wait
+score c_base "$OUT/train/c_base/checkpoints/last/pretrained_model" &  # (c)'s start alone: what the DAgger rounds added
 score c_dagger "$OUT/data/pick_dagger.dagger/round_$ROUNDS/train/checkpoints/last/pretrained_model"
+wait
 
 $BIN/python benchmarks/three_arms_report.py "$OUT" "$TYPE"  # results.{md,json}, curves.png
