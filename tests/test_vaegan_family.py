@@ -18,7 +18,12 @@ from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.asor_ea import AsorEAConfig, AsorEAPolicy
 from lerobot_lang.policies.asor_ia import AsorIAConfig, AsorIAPolicy
-from lerobot_lang.policies.common.vaegan.losses import class_loss, mdn_mode, mdn_nll
+from lerobot_lang.policies.common.vaegan.losses import (
+    class_loss,
+    mdn_mixture_mean,
+    mdn_mode,
+    mdn_nll,
+)
 from lerobot_lang.policies.common.vaegan.networks import (
     MotorMDN,
     TaskAttention,
@@ -108,6 +113,9 @@ def test_mdn_nll_matches_a_hand_computed_mixture():
     # Inference takes the mean of the most probable component (seed-systems-facts §3.3).
     assert torch.equal(mdn_mode(logit_pi, mu), mu[0])
     assert torch.equal(mdn_mode(torch.tensor([[0.0, 1.0]]), mu[None]), mu[1:])
+    # mdn_readout="mean": the mixture's mean, the pi-weighted sum of the component means.
+    expected = torch.tensor(pi[0] * mu[0].numpy() + pi[1] * mu[1].numpy(), dtype=mu.dtype)
+    assert torch.allclose(mdn_mixture_mean(logit_pi, mu), expected, atol=1e-6)
 
 
 
@@ -213,6 +221,8 @@ def test_motor_latent_mean_trains_the_motor_on_mu_and_sample_on_a_fresh_draw(pol
     assert nll["sample"][0] != pytest.approx(nll["sample"][1], rel=1e-6)
     with pytest.raises(ValueError, match="motor_latent"):
         make_policy(policy_type, motor_latent="median")
+    with pytest.raises(ValueError, match="mdn_readout"):
+        make_policy(policy_type, mdn_readout="median")
 
 
 def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> None:
@@ -390,8 +400,9 @@ def test_window_inference_forgets_what_came_before_the_training_window(inference
     assert not torch.equal(tails[0][0], tails[1][0])
 
 
-def test_window_inference_pads_the_episode_start_with_its_first_frame_as_lerobot_does():
-    policy = make_policy("vaegan_mdn", sequence_length=3, inference_memory="window").eval()
+@pytest.mark.parametrize("mdn_readout", ["mode", "mean"])
+def test_window_inference_pads_the_episode_start_with_its_first_frame_as_lerobot_does(mdn_readout):
+    policy = make_policy("vaegan_mdn", sequence_length=3, inference_memory="window", mdn_readout=mdn_readout).eval()
     obs = observation()
     first = policy.select_action(obs)
     with torch.no_grad():  # the unroll training makes on a window at the episode's first frame
@@ -399,8 +410,10 @@ def test_window_inference_pads_the_episode_start_with_its_first_frame_as_lerobot
         mu, _ = policy.encode(policy._network_frames(obs[CAM]), task)
         z, state = mu[:, None].expand(-1, 3, -1), obs[OBS_STATE][:, None].expand(-1, 3, -1)
         logit_pi, means, _, _ = policy.motor(policy._motor_inputs(z, task, state))
-        expected = mdn_mode(logit_pi[:, -1], policy._command_means(means, state)[:, -1])
-    assert torch.allclose(first, expected, atol=1e-6)
+        readouts = {r: f(logit_pi[:, -1], policy._command_means(means, state)[:, -1])
+                    for r, f in (("mode", mdn_mode), ("mean", mdn_mixture_mean))}
+    assert not torch.allclose(readouts["mode"], readouts["mean"], atol=1e-4)  # the two readouts tell apart here
+    assert torch.allclose(first, readouts[mdn_readout], atol=1e-6)
 
 
 @pytest.mark.parametrize("policy_type", list(TYPES))

@@ -89,6 +89,10 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     mdn_sigma: str = "isotropic"
     """Each Gaussian's covariance: "isotropic" (one sigma over all outputs, the authors') or "diagonal"
     (one sigma per output, so the gripper's open/close jumps do not set the arm joints' sigma)."""
+    mdn_readout: str = "mode"
+    """The command read off the MDN at inference: "mode" (the authors', §3.3: the mean of the most
+    probable Gaussian) or "mean" (ours: the mixture's mean, sum_k pi_k mu_k, which does not jump when
+    the most probable Gaussian changes from one step to the next). Training is the same either way."""
     motor_latent: str = "sample"
     """What the motor network reads of each frame's encoding in training: "sample" (the authors': the
     reparameterised z = mu + sigma * eps, the one G decodes) or "mean" (mu_z, what it reads at
@@ -161,6 +165,8 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
         super().__post_init__()
         if self.mdn_sigma not in ("isotropic", "diagonal"):
             raise ValueError(f"mdn_sigma must be 'isotropic' or 'diagonal', got {self.mdn_sigma!r}")
+        if self.mdn_readout not in ("mode", "mean"):
+            raise ValueError(f"mdn_readout must be 'mode' or 'mean', got {self.mdn_readout!r}")
         if self.motor_latent not in ("sample", "mean"):
             raise ValueError(f"motor_latent must be 'sample' or 'mean', got {self.motor_latent!r}")
         check_inference_memory(self.inference_memory)

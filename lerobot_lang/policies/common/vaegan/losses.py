@@ -41,6 +41,11 @@ def mdn_mode(logit_pi: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
     return mu.gather(-2, best[..., None, None].expand(*best.shape, 1, mu.shape[-1])).squeeze(-2)
 
 
+def mdn_mixture_mean(logit_pi: torch.Tensor, mu: torch.Tensor) -> torch.Tensor:
+    """The mixture's mean, sum_k softmax(logit_pi)_k mu_k (``mdn_readout="mean"``)."""
+    return (torch.softmax(logit_pi, dim=-1)[..., None] * mu).sum(dim=-2)
+
+
 def kl_to_standard_normal(mu: torch.Tensor, log_sigma: torch.Tensor) -> torch.Tensor:
     """KL(N(mu, sigma^2) || N(0, 1)) summed over d_z, averaged over the batch (eq 4.7)."""
     return 0.5 * (mu**2 + torch.exp(2 * log_sigma) - 1 - 2 * log_sigma).sum(-1).mean()

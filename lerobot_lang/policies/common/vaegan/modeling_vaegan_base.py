@@ -66,6 +66,7 @@ from .losses import (
     fake_labels,
     frozen,
     kl_to_standard_normal,
+    mdn_mixture_mean,
     mdn_mode,
     mdn_nll,
     sample_latent,
@@ -188,7 +189,8 @@ class VaeGanMdnFramework(PreTrainedPolicy):
             memory = None if self._steps % self.config.memory_reset_every == 0 else self._memory
         logit_pi, means, _, self._memory = self.motor(self._motor_inputs(z, task, state), memory)
         self._steps += 1
-        commands = mdn_mode(logit_pi[:, -1], self._command_means(means[:, -1:], state[:, -1:])[:, 0])
+        readout = mdn_mode if self.config.mdn_readout == "mode" else mdn_mixture_mean
+        commands = readout(logit_pi[:, -1], self._command_means(means[:, -1:], state[:, -1:])[:, 0])
         return commands.unflatten(-1, (self.config.chunk_size, self.config.action_dim))
 
     def _windowed(self, z: torch.Tensor, state: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
