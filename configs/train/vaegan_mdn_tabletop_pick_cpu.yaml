@@ -27,6 +27,7 @@ policy:
   temporal_ensemble_coeff: 0.01
   visual_loss_frames: 1
   motor_latent: mean       # the motor net trains on mu_z, what it reads at inference (RESULTS.md, issue 15: 0 -> 6 / 10 replayed)
+  motor_weight: 10       # the MDN loss x 10 in L_G: the memorise saves replay 9.8 (vaegan_mdn) / 7.8 (tfa) of 10 from 7.0 (RESULTS.md, issue 15, 2026-12-24)
 env:
   type: lang_tabletop
   task: pick
