@@ -556,8 +556,8 @@ def sentence_warnings(voice: str, scene: list[ObjectSpec], spec: TaskSpec, sourc
     expected = (spec.action, spec.target_index, spec.amount)
     if got == expected:
         return []
-    return [f"{source.relative}: field 'voice' {voice!r} parses as (action, target index, amount) {got}, "
-            f"the file records {expected}"]  # fmt: skip
+    return [(f"{source.relative}: field 'voice' {voice!r} parses as (action, target index, amount) {got}, "
+             f"the file records {expected}")]
 
 
 def png_bytes(image_rgb: np.ndarray) -> bytes:
