@@ -629,8 +629,9 @@ def test_visual_loss_frames_feeds_g_and_d_the_windows_last_frames_and_the_motor_
         loss, metrics = policy.forward(training_batch(steps=3))
         loss.backward()
         assert np.isfinite(loss.item()) and metrics["discriminator_loss"] > 0
-        # G decodes each generated stream's selected frames (and a noise batch of as many for D)
-        assert seen["generator"] == {generator_rows}
+        # G decodes each generated stream's selected frames (the ASOR types' streams in one call) and a
+        # noise batch of as many for D
+        assert min(seen["generator"]) == generator_rows and all(n % generator_rows == 0 for n in seen["generator"])
         assert all(n % generator_rows == 0 for n in seen["discriminator"]) and seen["motor_steps"] == {3}
     with pytest.raises(ValueError, match="visual_loss_frames must be None or 1..sequence_length"):
         make_policy(policy_type if not learned else "tfa", sequence_length=3, visual_loss_frames=4)

@@ -9,6 +9,7 @@ from lerobot_lang.policies.common.vaegan.losses import class_loss
 from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
     VaeGanMdnFramework,
     VisualPass,
+    in_one_pass,
     make_task_attention,
     sample_and_prior,
 )
@@ -44,19 +45,25 @@ class AsorEAPolicy(VaeGanMdnFramework):
 
     def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
         c = self.config
-        image = {suffix: frames[c.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
-        latents, motor_latents, masked, priors, adversarial, masked_pairs, l1, classification = {}, {}, {}, [], [], [], [], []
-        for suffix, target in RECONSTRUCTION_TARGETS.items():
-            motor = suffix in self.motor_streams  # every frame, else only rows' frames
-            attention, masked[suffix], logits = self.attend(image[suffix], task if motor else rows(task))
-            latents[suffix], motor_latents[suffix], prior = sample_and_prior(*self.encoder(masked[suffix]), c.motor_latent)
-            priors.append(prior)
-            frame_out, masked_out = self.generator(rows(latents[suffix]))
-            adversarial.append((frame_out, rows(image[target])))  # only O' goes to D
+        suffixes = tuple(RECONSTRUCTION_TARGETS)
+        image = {suffix: frames[c.stream_key(suffix)] for suffix in suffixes}
+        motor = {suffix: suffix in self.motor_streams for suffix in suffixes}  # every frame, else only rows' frames
+        tasks = [task if motor[suffix] else rows(task) for suffix in suffixes]
+        attended = dict(zip(suffixes, in_one_pass(self.attention, [image[s] for s in suffixes], tasks), strict=True))
+        masked = {suffix: apply_attention(image[suffix], attended[suffix][0]) for suffix in suffixes}
+        encoded = [sample_and_prior(mu, log_sigma, c.motor_latent)
+                   for mu, log_sigma in in_one_pass(self.encoder, [masked[suffix] for suffix in suffixes])]
+        generated = in_one_pass(self.generator, [rows(stream.z) for stream in encoded])
+        adversarial, masked_pairs, l1, classification = [], [], [], []
+        for suffix, (frame_out, masked_out) in zip(suffixes, generated, strict=True):
+            attention, *logits = attended[suffix]
+            adversarial.append((frame_out, rows(image[RECONSTRUCTION_TARGETS[suffix]])))  # only O' goes to D
             masked_pairs.append((masked_out, rows(masked[suffix]).detach()))  # code: no gradient into the attention
             l1.append(attention.mean())
             if suffix not in WITHOUT_TARGET:
-                classification.append(class_loss(logits, labels if motor else tuple(map(rows, labels))))
+                classification.append(class_loss(tuple(logits), labels if motor[suffix] else tuple(map(rows, labels))))
+        motor_latents = {suffix: stream.motor for suffix, stream in zip(suffixes, encoded, strict=True)}
+        priors = [stream.prior for stream in encoded]
         similarity = (F.mse_loss(masked[""], masked["_asor_da"]) + F.mse_loss(masked["_asor_ea"], masked["_asor_eac"]))
         extra = {
             "attention_l1": c.attention_l1_weight * torch.stack(l1).mean(),

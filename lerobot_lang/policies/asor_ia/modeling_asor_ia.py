@@ -5,6 +5,7 @@ from __future__ import annotations
 from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
     VaeGanMdnFramework,
     VisualPass,
+    in_one_pass,
     sample_and_prior,
 )
 
@@ -23,15 +24,14 @@ class AsorIAPolicy(VaeGanMdnFramework):
     motor_streams = ("", "_asor_da")
 
     def visual_pass(self, frames, task, class_ids, labels, objects, rows) -> VisualPass:
-        image = {suffix: frames[self.config.stream_key(suffix)] for suffix in RECONSTRUCTION_TARGETS}
-        latents, motor_latents, priors, pairs = {}, {}, [], []
-        for suffix, target in RECONSTRUCTION_TARGETS.items():
-            stream_task = task if suffix in self.motor_streams else rows(task)
-            latents[suffix], motor_latents[suffix], prior = sample_and_prior(
-                *self.encode(image[suffix], stream_task), self.config.motor_latent)
-            priors.append(prior)
-            (reconstruction,) = self.generator(rows(latents[suffix]))
-            pairs.append((reconstruction, rows(image[target])))
-        return VisualPass(motor_latents=[motor_latents[suffix] for suffix in self.motor_streams],
+        suffixes = tuple(RECONSTRUCTION_TARGETS)
+        image = {suffix: frames[self.config.stream_key(suffix)] for suffix in suffixes}
+        tasks = [task if suffix in self.motor_streams else rows(task) for suffix in suffixes]
+        encoded = dict(zip(suffixes, (sample_and_prior(mu, log_sigma, self.config.motor_latent) for mu, log_sigma
+                                      in in_one_pass(self.encode, [image[suffix] for suffix in suffixes], tasks)), strict=True))
+        reconstructions = in_one_pass(self.generator, [rows(stream.z) for stream in encoded.values()])
+        pairs = [(reconstruction, rows(image[RECONSTRUCTION_TARGETS[suffix]]))
+                 for (reconstruction,), suffix in zip(reconstructions, suffixes, strict=True)]
+        return VisualPass(motor_latents=[encoded[suffix].motor for suffix in self.motor_streams],
                           real_images=[rows(image[""]), image["_asor_ea"]],  # single-target real frames (eq 5.1)
-                          adversarial_pairs=pairs, prior=sum(priors) / len(priors))
+                          adversarial_pairs=pairs, prior=sum(stream.prior for stream in encoded.values()) / len(encoded))

@@ -421,6 +421,17 @@ def sample_and_prior(mu: torch.Tensor, log_sigma: torch.Tensor, motor_latent: st
     return EncodedStream(z, z if motor_latent == "sample" else mu, kl_to_standard_normal(mu, log_sigma))
 
 
+def in_one_pass(network, *streams: list[torch.Tensor]) -> list[tuple[torch.Tensor, ...]]:
+    """``network``'s outputs for each stream, from ONE call on the streams' concatenated inputs
+    (``streams[k][i]`` is stream i's k-th argument), split back per stream: one call per layer instead of
+    one per stream (issue 15: the ASOR types' step 13-15 % faster, RESULTS.md). BatchNorm thus normalises
+    over every stream's frames at once, as it does over the frames of one stream."""
+    sizes = [len(x) for x in streams[0]]
+    outputs = network(*(torch.cat(argument) for argument in streams))
+    outputs = outputs if isinstance(outputs, (tuple, list)) else (outputs,)
+    return list(zip(*(output.split(sizes) for output in outputs), strict=True))
+
+
 def make_task_attention(config: VaeGanMdnBaseConfig) -> TaskAttention:
     """ASOR-EA's task attention (eqs 5.8-5.10), also TFA's learned teacher, sized by ``config.attention_*``."""
     return TaskAttention(config.image_shape[0], config.attention_widths, config.task_dim, config.attention_dim,
