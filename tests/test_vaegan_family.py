@@ -24,7 +24,10 @@ from lerobot_lang.policies.common.vaegan.losses import (
     mdn_mode,
     mdn_nll,
 )
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import in_one_pass
 from lerobot_lang.policies.common.vaegan.networks import (
+    ConvEncoder,
+    Generator,
     MotorMDN,
     TaskAttention,
     apply_attention,
@@ -656,3 +659,21 @@ def test_a_window_whose_target_cannot_be_found_is_replaced_by_one_that_can():
     batch[OBJECTS][0] = 0.0
     with pytest.raises(ValueError, match="cannot find the target of task 'pick up the cup'"):
         policy.forward(batch)
+
+
+def test_in_one_pass_gives_each_stream_what_its_own_call_gives():
+    """The ASOR types run every stream through E, G and the attention in one call (issue 15's step cost)."""
+    torch.manual_seed(0)
+    encoder = ConvEncoder((3, 16, 16), (4, 8, 8, 8), latent_dim=5, task_dim=3).eval()  # BatchNorm on running stats
+    images = [torch.rand(n, 3, 16, 16) for n in (6, 2, 2)]
+    tasks = [torch.rand(n, 3) for n in (6, 2, 2)]
+    together = in_one_pass(encoder, images, tasks)
+    assert [tuple(o.shape[0] for o in outputs) for outputs in together] == [(6, 6), (2, 2), (2, 2)]
+    for (mu, log_sigma), image, task in zip(together, images, tasks, strict=True):
+        alone = encoder(image, task)
+        torch.testing.assert_close(mu, alone[0], rtol=1e-5, atol=1e-5)
+        torch.testing.assert_close(log_sigma, alone[1], rtol=1e-5, atol=1e-5)
+    generator = Generator((3, 16, 16), (4, 8, 8, 8), latent_dim=5, n_images=2).eval()
+    latents = [torch.randn(n, 5) for n in (3, 1)]
+    for outputs, z in zip(in_one_pass(generator, latents), latents, strict=True):
+        assert len(outputs) == 2 and all(torch.allclose(a, b, atol=1e-6) for a, b in zip(outputs, generator(z), strict=True))
