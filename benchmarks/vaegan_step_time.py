@@ -1,15 +1,19 @@
 """Seconds per training step of a policy in its CPU preset, in memory (issue 15: the VAE-GAN family's step cost).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/vaegan_step_time.py DS configs/train/vaegan_mdn_tabletop_pick_cpu.yaml \\
-        [policy.visual_loss_frames=1 ...]
+        [policy.visual_loss_frames=1 ...] [--batch-size 16] [--repeats 5]
 
-160 random samples of the dataset (lerobot's reader with the policy's delta windows) are read once;
-the policy takes 3 warm-up steps, then 7 timed ones (forward, backward, Adam) on batches of 16, one
-torch thread. Compare variants (``policy.FIELD=VALUE`` overrides) back to back under the same load.
+10 batches of ``--batch-size`` random samples of the dataset (lerobot's reader with the policy's delta
+windows) are read once; the policy takes 3 warm-up steps, then passes over the 10 batches
+``--repeats`` times (forward, backward, Adam), one torch thread; it prints the median and the best
+pass's seconds per step and training samples/s. Compare variants (``policy.FIELD=VALUE`` overrides,
+or two checkouts through ``PYTHONPATH=<checkout>``, run from outside the repository) back to back
+under the same load.
 """
 
+import argparse
 import random
-import sys
+import statistics
 import time
 
 import torch
@@ -23,16 +27,25 @@ def main() -> None:
     from lerobot.policies.factory import make_policy
     from lerobot.utils.collate import lerobot_collate_fn
 
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("root", help="a dataset the policy can train on")
+    parser.add_argument("config", help="a lerobot-train YAML (its policy section)")
+    parser.add_argument("overrides", nargs="*", help="policy.FIELD=VALUE")
+    parser.add_argument("--batch-size", type=int, default=16)
+    parser.add_argument("--repeats", type=int, default=5)
+    args = parser.parse_args()
+
     torch.set_num_threads(1)
-    root, config, overrides = sys.argv[1], sys.argv[2], sys.argv[3:]
-    cfg = load_config(config, overrides)
-    meta = LeRobotDatasetMetadata("local/steps", root=root)
+    cfg = load_config(args.config, args.overrides)
+    meta = LeRobotDatasetMetadata("local/steps", root=args.root)
+    torch.manual_seed(0)
     policy = make_policy(cfg, ds_meta=meta)
-    dataset = LeRobotDataset("local/steps", root=root, video_backend="pyav",
+    dataset = LeRobotDataset("local/steps", root=args.root, video_backend="pyav",
                              delta_timestamps=resolve_delta_timestamps(cfg, meta))
     pre, _ = make_pre_post_processors(cfg, dataset_stats=meta.stats)
-    samples = [dataset[i] for i in random.Random(0).sample(range(len(dataset)), 160)]
-    batches = [pre(lerobot_collate_fn(samples[i * 16:(i + 1) * 16])) for i in range(10)]
+    size = args.batch_size
+    samples = [dataset[i] for i in random.Random(0).sample(range(len(dataset)), 10 * size)]
+    batches = [pre(lerobot_collate_fn(samples[i * size:(i + 1) * size])) for i in range(10)]
     optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
 
     def step(batch):
@@ -43,10 +56,15 @@ def main() -> None:
 
     for batch in batches[:3]:
         step(batch)
-    began = time.perf_counter()
-    for batch in batches[3:]:
-        step(batch)
-    print(f"{config} {' '.join(overrides)}: {(time.perf_counter() - began) / 7:.3f} s/step")
+    passes = []
+    for _ in range(args.repeats):
+        began = time.perf_counter()
+        for batch in batches:
+            step(batch)
+        passes.append((time.perf_counter() - began) / len(batches))
+    median, best = statistics.median(passes), min(passes)
+    print(f"{args.config} {' '.join(args.overrides)} batch {size}: {median:.3f} s/step median, {best:.3f} best; "
+          f"{size / median:.0f} samples/s median, {size / best:.0f} best")
 
 
 if __name__ == "__main__":

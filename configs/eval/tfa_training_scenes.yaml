@@ -1,7 +1,6 @@
 # Why the VAE-GAN family picks its training scenes but not unseen ones (issues 15 and 16): TFA in its
 # CPU preset trained for the same 45 minutes of one core on 350 or on 2,000 demos (the 2,000 hold the
-# 350's scenes: the same --seed), and on the 2,000 with the networks on the camera's 64² frames instead of
-# the preset's 32², scored on the same 100 unseen scenes. benchmarks/latent_probe.py
+# 350's scenes: the same --seed), scored on the same 100 unseen scenes. benchmarks/latent_probe.py
 # reads how well each checkpoint's latent places the target in seen and in unseen scenes.
 #   lerobot-lang bench table --config configs/eval/tfa_training_scenes.yaml     # -> outputs/tables/tfa_training_scenes/table.md
 name: tfa_training_scenes
@@ -15,8 +14,7 @@ datasets:
 policies:
   tfa_350: {label: "TFA, 350 demos", config: configs/train/tfa_tabletop_pick_cpu.yaml, dataset: pick_350, minutes: 45}
   tfa_2000: {label: "TFA, 2,000 demos", config: configs/train/tfa_tabletop_pick_cpu.yaml, dataset: pick_2000, minutes: 45}
-  tfa_2000_64: {label: "TFA, 2,000 demos, the networks on 64² frames", config: configs/train/tfa_tabletop_pick_cpu.yaml, args: [--policy.image_size=64], dataset: pick_2000, minutes: 45}
 columns:
   unseen scenes: benign
 metrics: [success]
-order: [tfa_350, tfa_2000, tfa_2000_64]
+order: [tfa_350, tfa_2000]
