@@ -337,6 +337,22 @@ def last_checkpoint(run_dir: Path) -> Path | None:
     return model if (model / "config.json").is_file() else None
 
 
+TRAINED_MARK = "trained"
+"""The file a row's run folder gets once its training ended (its steps done or its minutes spent)."""
+
+
+def trained_checkpoint(run_dir: Path) -> Path | None:
+    """The row's checkpoint if its training ended, else None: a minutes-budget run killed part-way
+    (Ctrl-C, a lost machine) has saved every ``SAVE_EVERY`` steps, and its last save is part of a
+    budget, not the row. Rows trained before :data:`TRAINED_MARK` existed count as ended when only
+    their last checkpoint is left (``drop_earlier_checkpoints`` runs after a budget ends)."""
+    model = last_checkpoint(run_dir)
+    if model is None or (run_dir / TRAINED_MARK).is_file():
+        return model
+    saves = [f for f in (run_dir / "checkpoints").iterdir() if f.is_dir() and not f.is_symlink()]
+    return model if len(saves) == 1 else None
+
+
 def train_command(recipe: PolicyRecipe, data: Path, run_dir: Path) -> list[str]:
     steps = recipe.steps if recipe.steps is not None else 10_000_000  # a minutes budget ends at its timeout
     save = recipe.steps if recipe.steps is not None else SAVE_EVERY
@@ -362,8 +378,8 @@ def ensure_policy(recipe: PolicyRecipe, datasets: dict[str, Path], checkpoints: 
                   "--dataset", str(datasets[recipe.a2c["dataset"]]), "--out", str(run_dir), "--overwrite",
                   "--eval-episodes", "0", *extra], root / "logs" / f"{recipe.name}.log", f"a2c {recipe.name}")
         return model
-    model = last_checkpoint(run_dir)
-    if model is None:
+    model = trained_checkpoint(run_dir)
+    if model is None:  # never trained, or killed part-way: the row starts again
         shutil.rmtree(run_dir, ignore_errors=True)
         timeout = recipe.minutes * 60 if recipe.minutes is not None else None
         _run(train_command(recipe, datasets[recipe.dataset], run_dir), root / "logs" / f"{recipe.name}.log",
@@ -373,6 +389,7 @@ def ensure_policy(recipe: PolicyRecipe, datasets: dict[str, Path], checkpoints: 
             raise SubprocessFailed(f"lerobot-train {recipe.name}", 0, root / "logs" / f"{recipe.name}.log",
                                    "no checkpoint saved within the budget (raise 'minutes')")
         drop_earlier_checkpoints(run_dir)
+        (run_dir / TRAINED_MARK).write_text(f"{recipe.name}: training ended\n")
     return model
 
 

@@ -18,6 +18,7 @@ from lerobot_lang.bench_tables import (
     load_table,
     markdown,
     ordering,
+    trained_checkpoint,
 )
 from lerobot_lang.errors import InputError
 from lerobot_lang.metrics import difference_interval, wilson_interval
@@ -153,6 +154,21 @@ def test_a_trained_row_keeps_only_its_last_checkpoint(tmp_path):
     drop_earlier_checkpoints(tmp_path / "run")
     assert sorted(p.name for p in checkpoints.iterdir()) == ["000600", "last"]
     assert last_checkpoint(tmp_path / "run") == checkpoints / "last" / "pretrained_model"
+
+
+def test_a_row_killed_part_way_through_its_budget_is_not_taken_as_trained(tmp_path):
+    run = tmp_path / "run"
+    checkpoints = run / "checkpoints"
+    for step in ("000200", "000400"):
+        (checkpoints / step / "pretrained_model").mkdir(parents=True)
+        (checkpoints / step / "pretrained_model" / "config.json").write_text("{}")
+    (checkpoints / "last").symlink_to("000400")
+    assert last_checkpoint(run) is not None and trained_checkpoint(run) is None  # saves every 200 steps, no mark
+    (run / "trained").write_text("ended")
+    assert trained_checkpoint(run) == checkpoints / "last" / "pretrained_model"
+    (run / "trained").unlink()
+    drop_earlier_checkpoints(run)  # a row trained before the mark existed: only its last save is left
+    assert trained_checkpoint(run) == checkpoints / "last" / "pretrained_model"
 
 
 def test_the_change_between_two_rates_has_newcombes_interval():
