@@ -216,7 +216,7 @@ class AggregateShards(PipelineStep):
 
     def run(self, data=None, rank: int = 0, world_size: int = 1):
         plan = self.plan
-        missing = [rank for rank in range(plan.shards) if not plan.shard_is_complete(rank)]
+        missing = [shard for shard in range(plan.shards) if not plan.shard_is_complete(shard)]
         if missing:
             raise RuntimeError(f"shards {missing} of {plan.root} are not complete; rerun the build to write them")
         out = prepare_output(plan.out, self.overwrite)
@@ -228,8 +228,8 @@ class AggregateShards(PipelineStep):
             merge_episode_files(roots, dataset)
             finish_dataset(dataset, entries, workspace, build_record(self.options, self.command, self.build_info, entries))
             publish(dataset, out, workspace, self.overwrite)
-        for rank in range(plan.shards):  # a slurm build keeps its logs beside them
-            shutil.rmtree(plan.shard_root(rank), ignore_errors=True)
+        for root in roots:  # a slurm build keeps its logs beside them
+            shutil.rmtree(root, ignore_errors=True)
 
 
 # ---------------------------------------------------------------- executors
@@ -237,8 +237,8 @@ class AggregateShards(PipelineStep):
 
 def _submit_to_slurm(write: WriteShard, aggregate: AggregateShards, plan: ShardPlan, scale: ScaleOut) -> SlurmSubmission:
     """Submit the shard array job and the aggregate job that waits for it (``afterok``)."""
-    common = dict(time=scale.time, partition=scale.partition, mem_per_cpu_gb=scale.mem_per_cpu_gb,
-                  env_command=_slurm_env_command(), skip_completed=False, requeue=False)
+    common = {"time": scale.time, "partition": scale.partition, "mem_per_cpu_gb": scale.mem_per_cpu_gb,
+              "env_command": _slurm_env_command(), "skip_completed": False, "requeue": False}
     shards = SlurmPipelineExecutor([write], tasks=plan.shards, workers=scale.workers, cpus_per_task=scale.cpus,
                                    job_name=f"build-{plan.out.name}", logging_dir=str(plan.logs / "write"), **common)
     merge = SlurmPipelineExecutor([aggregate], tasks=1, cpus_per_task=max(2, scale.cpus), depends=shards,
