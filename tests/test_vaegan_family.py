@@ -2,6 +2,7 @@
 two optimisers under one lerobot optimizer, task conditioning, attention, save/load, the name contract
 and the loop through unmodified lerobot-train / lerobot-eval (tiny models, 32x32 images)."""
 
+import datetime
 import json
 import math
 import os
@@ -232,7 +233,9 @@ def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> 
     """One process of a 2-process gloo run: lerobot's DDP wrapping (find_unused_parameters), one training
     forward + backward on this rank's own batch; rank 0 saves every rank's D parameters and G gradients."""
     torch.set_num_threads(1)
-    torch.distributed.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=world)
+    # a hung peer fails the test in 2 minutes rather than at pytest's timeout
+    torch.distributed.init_process_group("gloo", init_method=f"file://{init_file}", rank=rank, world_size=world,
+                                         timeout=datetime.timedelta(seconds=120))
     policy = make_policy("vaegan_mdn")
     policy.train()
     before = torch.cat([p.detach().reshape(-1) for p in policy.discriminator.parameters()])
@@ -252,9 +255,10 @@ def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> 
     torch.distributed.destroy_process_group()
 
 
-def test_the_discriminator_stays_the_same_in_every_process_of_a_ddp_run(tmp_path):
+def test_the_discriminator_stays_the_same_in_every_process_of_a_ddp_run(tmp_path, monkeypatch):
     """Under accelerate (DDP), D stays out of DDP, starts from the main process's D and averages its
     gradients over the processes at each of its steps inside forward."""
+    monkeypatch.setenv("GLOO_SOCKET_IFNAME", "lo")  # both ranks on the loopback, whatever the hostname resolves to
     out = tmp_path / "ranks.pt"
     torch.multiprocessing.spawn(_ddp_discriminator_rank, args=(2, str(tmp_path / "init"), str(out)), nprocs=2)
     saved = torch.load(out)

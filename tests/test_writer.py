@@ -272,3 +272,33 @@ def test_skipping_lerobots_no_op_per_episode_work_changes_no_byte(records, tmp_p
     monkeypatch.setattr(writer, "_lerobot_writer_fast_paths", lambda dataset: contextlib.nullcontext())
     lerobots = build(tmp_path / "lerobots", records[:2], image_storage=image_storage)
     assert data_files(ours) == data_files(lerobots)
+
+
+def test_merging_png_builds_skips_lerobots_no_op_embedding_and_changes_no_byte(records, tmp_path, monkeypatch):
+    """``merge_datasets`` (sharded builds, DAgger's rounds) skips lerobot's row-by-row image embedding
+    when every frame already holds its bytes; the merged data is lerobot's, byte for byte, lerobot's
+    own function is back afterwards, and a frame stored by path is still embedded."""
+    import contextlib
+
+    import datasets
+    from lerobot.datasets import io_utils
+
+    from dataset_builders import writer
+
+    roots = [build(tmp_path / f"part{i}", records[i : i + 1], image_storage="png") for i in range(2)]
+    embedded = []
+    lerobots_embed = io_utils.embed_images
+    monkeypatch.setattr(io_utils, "embed_images", lambda ds: embedded.append(len(ds)) or lerobots_embed(ds))
+    counting = io_utils.embed_images
+    writer.merge_datasets(roots, tmp_path / "ours", REPO_ID)
+    assert embedded == [] and io_utils.embed_images is counting
+    monkeypatch.setattr(writer, "_lerobot_merge_fast_paths", contextlib.nullcontext)
+    writer.merge_datasets(roots, tmp_path / "lerobots", REPO_ID)
+    assert embedded and data_files(tmp_path / "ours") == data_files(tmp_path / "lerobots")
+
+    image = {"observation.images.front": datasets.Image(), "x": datasets.Value("int32")}
+    by_bytes = datasets.Dataset.from_dict({"observation.images.front": [{"bytes": b"\x89PNG", "path": None}], "x": [0]},
+                                          features=datasets.Features(image))
+    by_path = datasets.Dataset.from_dict({"observation.images.front": [{"bytes": None, "path": "a.png"}], "x": [0]},
+                                         features=datasets.Features(image))
+    assert writer._images_embedded(by_bytes) and not writer._images_embedded(by_path)
