@@ -66,7 +66,6 @@ import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
 from datasets import arrow_dataset as datasets_arrow_dataset
-from datasets import features as datasets_features
 from datasets.features.features import require_storage_embed
 from datasets.fingerprint import generate_random_fingerprint
 from lerobot.annotations.steerable_pipeline.executor import Executor
@@ -79,7 +78,6 @@ from lerobot.annotations.steerable_pipeline.writer import (
 )
 from lerobot.configs.video import RGBEncoderConfig
 from lerobot.datasets import dataset_writer as lerobot_dataset_writer
-from lerobot.datasets import io_utils as lerobot_io_utils
 from lerobot.datasets.aggregate import aggregate_datasets
 from lerobot.datasets.feature_utils import get_hf_features_from_features
 from lerobot.datasets.io_utils import load_info, write_table_one_row_group_per_episode
@@ -89,6 +87,7 @@ from tqdm import tqdm
 from dataset_builders import IMAGE_STORAGES
 from lerobot_lang import sidecar
 from lerobot_lang.envs.episode import EpisodeRecord
+from lerobot_lang.image_embedding import skip_no_op_image_embedding
 from lerobot_lang.policies.common.constants import (
     OBJECT_ROW_DIM,
     OBS_OBJECTS,
@@ -442,7 +441,7 @@ def merge_datasets(shard_roots: list[Path], dataset: Path, repo_id: str) -> None
     merge itself needs no workaround; the shards' former ArrayND rewrite for the 2-D
     ``observation.objects`` is gone.)
     """
-    with _without_progress_bars(MERGE_BARS), _lerobot_merge_fast_paths():
+    with _without_progress_bars(MERGE_BARS), skip_no_op_image_embedding():
         aggregate_datasets(
             repo_ids=[f"{repo_id}-{root.name}" for root in shard_roots],
             aggr_repo_id=repo_id,
@@ -451,57 +450,6 @@ def merge_datasets(shard_roots: list[Path], dataset: Path, repo_id: str) -> None
         )
     schema = get_hf_features_from_features(_info_features(dataset)).arrow_schema
     _rewrite_data_files(dataset, lambda table: table.cast(schema))
-
-
-@contextlib.contextmanager
-def _lerobot_merge_fast_paths() -> Iterator[None]:
-    """While ``aggregate_datasets`` copies a dataset whose frames are stored as images (``--image-storage
-    png``, DAgger's rounds), two of lerobot 0.6.1's costs that change nothing here are skipped:
-
-    * each data file it writes goes through ``embed_images``, a row-by-row
-      ``datasets.map(embed_table_storage)`` that reads image files named by path into bytes; the frames
-      it copies already hold their bytes (they come from parquet), so the map runs only when some image
-      cell lacks them (about 1.5 minutes per 17,000 frames, 10 per 100,000, on this project's CPU);
-    * ``datasets.Dataset.from_dict`` fingerprints each file's table by hashing all of it; the table is
-      written and dropped, and gets a random fingerprint, as ``datasets`` gives uncached results.
-    """
-    embed_images = lerobot_io_utils.embed_images
-    fingerprint = datasets_arrow_dataset.generate_fingerprint
-
-    def embed_images_unless_embedded(dataset):
-        return dataset if _images_embedded(dataset) else embed_images(dataset)
-
-    lerobot_io_utils.embed_images = embed_images_unless_embedded
-    datasets_arrow_dataset.generate_fingerprint = lambda _dataset: generate_random_fingerprint()
-    try:
-        yield
-    finally:
-        lerobot_io_utils.embed_images = embed_images
-        datasets_arrow_dataset.generate_fingerprint = fingerprint
-
-
-def _images_embedded(dataset) -> bool:
-    """True when every image cell of ``dataset`` (a ``datasets.Dataset``) holds its bytes, or when it
-    has no image column: ``embed_table_storage`` would change nothing."""
-    import pyarrow.compute as pc
-    from datasets import Image
-
-    images = [key for key, feature in dataset.features.items() if isinstance(feature, Image)]
-    if any(_embeddable(feature) for key, feature in dataset.features.items() if key not in images):
-        return False  # another embeddable type (audio, image sequences): lerobot's path as is
-    return not any(pc.any(pc.and_(chunk.is_valid(), chunk.field("bytes").is_null())).as_py()
-                   for key in images for chunk in dataset.data.column(key).chunks)
-
-
-def _embeddable(feature) -> bool:
-    """Whether ``embed_table_storage`` changes a column of ``feature``: it holds a type with
-    ``embed_storage`` (``datasets``' own ``require_storage_embed`` also says yes for any castable type,
-    such as the ``Json`` in lerobot's language columns, which embedding leaves as it is)."""
-    if isinstance(feature, dict):
-        return any(_embeddable(f) for f in feature.values())
-    if isinstance(feature, (datasets_features.List, datasets_features.LargeList)):
-        return _embeddable(feature.feature)
-    return hasattr(feature, "embed_storage")
 
 
 def merge_episode_files(shard_roots: list[Path], dataset: Path) -> None:

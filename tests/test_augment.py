@@ -127,6 +127,28 @@ def test_sim_dataset_with_asor_cutouts_is_deterministic(sim_dataset, tmp_path, c
         assert len({p["cell"] for p in placements}) == len(placements)
 
 
+def test_skipping_lerobots_no_op_image_embedding_changes_no_byte(sim_dataset, tmp_path, capsys, monkeypatch):
+    """add_features' copy runs without lerobot's row-by-row embedding pass (the streams hold their PNG
+    bytes already): the data written is the same, cell for cell, with the same features, as with the
+    pass (which also leaves a ``fingerprint`` of its map in the file's metadata)."""
+    import contextlib
+    import json
+
+    import pyarrow.parquet as pq
+
+    from lerobot_lang import image_embedding
+
+    ours = augment(sim_dataset, tmp_path / "ours", capsys, "--sprites", ASOR_GRID, "--seed", "3")
+    monkeypatch.setattr(image_embedding, "skip_no_op_image_embedding", contextlib.nullcontext)
+    lerobots = augment(sim_dataset, tmp_path / "lerobots", capsys, "--sprites", ASOR_GRID, "--seed", "3")
+    assert data_bytes(ours).keys() == data_bytes(lerobots).keys()
+    for name in data_bytes(ours):
+        mine, theirs = pq.read_table(ours / name), pq.read_table(lerobots / name)
+        assert mine.equals(theirs)
+        features = [json.loads(t.schema.metadata[b"huggingface"])["info"] for t in (mine, theirs)]
+        assert features[0] == features[1]
+
+
 def episode_stream_video(ds: LeRobotDataset, key: str, episode: int) -> np.ndarray:
     ep = ds.meta.episodes[episode]
     frames = [ds[i][key] for i in range(ep["dataset_from_index"], ep["dataset_to_index"])]

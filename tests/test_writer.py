@@ -284,6 +284,7 @@ def test_merging_png_builds_skips_lerobots_no_op_embedding_and_changes_no_byte(r
     from lerobot.datasets import io_utils
 
     from dataset_builders import writer
+    from lerobot_lang.image_embedding import images_embedded
 
     roots = [build(tmp_path / f"part{i}", records[i : i + 1], image_storage="png") for i in range(2)]
     embedded = []
@@ -292,7 +293,7 @@ def test_merging_png_builds_skips_lerobots_no_op_embedding_and_changes_no_byte(r
     counting = io_utils.embed_images
     writer.merge_datasets(roots, tmp_path / "ours", REPO_ID)
     assert embedded == [] and io_utils.embed_images is counting
-    monkeypatch.setattr(writer, "_lerobot_merge_fast_paths", contextlib.nullcontext)
+    monkeypatch.setattr(writer, "skip_no_op_image_embedding", contextlib.nullcontext)
     writer.merge_datasets(roots, tmp_path / "lerobots", REPO_ID)
     assert embedded and data_files(tmp_path / "ours") == data_files(tmp_path / "lerobots")
 
@@ -301,4 +302,4 @@ def test_merging_png_builds_skips_lerobots_no_op_embedding_and_changes_no_byte(r
                                           features=datasets.Features(image))
     by_path = datasets.Dataset.from_dict({"observation.images.front": [{"bytes": None, "path": "a.png"}], "x": [0]},
                                          features=datasets.Features(image))
-    assert writer._images_embedded(by_bytes) and not writer._images_embedded(by_path)
+    assert images_embedded(by_bytes) and not images_embedded(by_path)

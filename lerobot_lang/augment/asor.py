@@ -381,11 +381,13 @@ def _copy_with_features(dataset, camera: str, frame_hw, workspace: Path, repo_id
     """lerobot's add_features: the source copied to ``workspace/dataset`` with the streams as image features."""
     from lerobot.datasets.dataset_tools import add_features
 
+    from lerobot_lang.image_embedding import skip_no_op_image_embedding
+
     image = {"dtype": "image", "shape": (*frame_hw, 3), "names": ["height", "width", "channels"]}
     features = {stream_feature(camera, s): (np.load(workspace / f"{s}.npy", mmap_mode="r"), dict(image)) for s in STREAMS}
     features[TARGET_FEATURE] = (np.load(workspace / "target.npy"), {"dtype": "int64", "shape": (2,),
                                                                     "names": ["object", "color"]})
-    with _quiet_copy():
+    with _quiet_copy(), skip_no_op_image_embedding():  # the streams are encoded by from_dict: nothing to embed
         add_features(dataset, features, output_dir=workspace / "dataset", repo_id=repo_id)
     _keep_info_keys(dataset.root, workspace / "dataset", ("tools",))
 
