@@ -1,0 +1,43 @@
+"""`augment asor-clutter` with and without lerobot's no-op image embedding pass, back to back on one
+dataset (`lerobot_lang/image_embedding.py`): wall seconds of each whole run and whether their data
+cells match.
+
+    OMP_NUM_THREADS=1 .venv/bin/python benchmarks/augment_copy_time.py --root outputs/tables/data/pick_350-fa592e00 --out /tmp/aug_time
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import shutil
+import time
+from pathlib import Path
+
+import pyarrow.parquet as pq
+
+from lerobot_lang import image_embedding
+from lerobot_lang.augment.asor import augment_asor
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--root", type=Path, required=True, help="a build sim dataset")
+    parser.add_argument("--out", type=Path, required=True, help="scratch folder (replaced)")
+    args = parser.parse_args()
+    shutil.rmtree(args.out, ignore_errors=True)
+    seconds = {}
+    for name in ("ours", "lerobots"):
+        if name == "lerobots":
+            image_embedding.skip_no_op_image_embedding = contextlib.nullcontext  # lerobot's pass as it is
+        start = time.perf_counter()
+        augment_asor(args.root, args.out / name, sprites="sim", seed=0)
+        seconds[name] = time.perf_counter() - start
+        print(f"{name}: {seconds[name]:.1f} s", flush=True)
+    files = sorted((args.out / "ours" / "data").rglob("*.parquet"))
+    same = all(pq.read_table(f).equals(pq.read_table(args.out / "lerobots" / f.relative_to(args.out / "ours"))) for f in files)
+    print(f"augment asor-clutter on {args.root}: {seconds['ours']:.1f} s without lerobot's embedding pass, "
+          f"{seconds['lerobots']:.1f} s with it; data cells equal: {same}")
+
+
+if __name__ == "__main__":
+    main()
