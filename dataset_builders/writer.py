@@ -65,9 +65,7 @@ from pathlib import Path
 import numpy as np
 import pyarrow as pa
 import pyarrow.parquet as pq
-from datasets import arrow_dataset as datasets_arrow_dataset
 from datasets.features.features import require_storage_embed
-from datasets.fingerprint import generate_random_fingerprint
 from lerobot.annotations.steerable_pipeline.executor import Executor
 from lerobot.annotations.steerable_pipeline.reader import iter_episodes
 from lerobot.annotations.steerable_pipeline.staging import EpisodeStaging
@@ -87,7 +85,10 @@ from tqdm import tqdm
 from dataset_builders import IMAGE_STORAGES
 from lerobot_lang import sidecar
 from lerobot_lang.envs.episode import EpisodeRecord
-from lerobot_lang.image_embedding import skip_no_op_image_embedding
+from lerobot_lang.image_embedding import (
+    random_table_fingerprints,
+    skip_no_op_image_embedding,
+)
 from lerobot_lang.policies.common.constants import (
     OBJECT_ROW_DIM,
     OBS_OBJECTS,
@@ -306,14 +307,12 @@ def _lerobot_writer_fast_paths(dataset: LeRobotDataset) -> Iterator[None]:
     * ``save_episode`` calls ``embed_images`` on every episode, a row-by-row
       ``datasets.map(embed_table_storage)`` (~8 ms a frame) that changes nothing when no column holds
       images (LP's raw files, a video build): it runs only for episodes with an image column;
-    * ``datasets.Dataset.from_dict`` fingerprints each episode's table by hashing all of it with dill
-      (19 % of an LP build's CPU); the fingerprint names ``datasets``' cache files, and an episode's
-      in-memory table has none: it gets a random fingerprint, as ``datasets`` gives uncached results;
+    * ``datasets.Dataset.from_dict`` fingerprints each episode's table by hashing all of it:
+      :func:`lerobot_lang.image_embedding.random_table_fingerprints`;
     * a pandas lookup of the task's index for every frame (13 %): a task's index, once it has one,
       comes from a dict (lerobot only appends tasks, so an index never changes).
     """
     embed_images = lerobot_dataset_writer.embed_images
-    fingerprint = datasets_arrow_dataset.generate_fingerprint
     meta = dataset.meta
 
     def embed_images_if_any(episode):
@@ -322,13 +321,12 @@ def _lerobot_writer_fast_paths(dataset: LeRobotDataset) -> Iterator[None]:
         return episode
 
     lerobot_dataset_writer.embed_images = embed_images_if_any
-    datasets_arrow_dataset.generate_fingerprint = lambda _dataset: generate_random_fingerprint()
     meta.get_task_index = _remembered(meta.get_task_index)
     try:
-        yield
+        with random_table_fingerprints():
+            yield
     finally:
         lerobot_dataset_writer.embed_images = embed_images
-        datasets_arrow_dataset.generate_fingerprint = fingerprint
         del meta.get_task_index
 
 

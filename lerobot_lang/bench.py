@@ -67,7 +67,7 @@ def subtask_command_args(policy: Path) -> list[str]:
 def run_protocol(policy: Path, protocol: str, task: str, episodes: int, batch_size: int, out: Path,
                  policy_args: list[str], subtask_commands: bool = False) -> None:
     cmd = eval_command(policy, protocol, task, episodes, batch_size, out, policy_args, subtask_commands)
-    result = subprocess.run(cmd, capture_output=True, text=True)
+    result = subprocess.run(cmd, check=False, capture_output=True, text=True)
     log = out / "lerobot_eval.log"
     log.write_text(result.stdout + result.stderr)
     if result.returncode != 0:

@@ -24,21 +24,32 @@ from lerobot.datasets import io_utils as lerobot_io_utils
 
 @contextlib.contextmanager
 def skip_no_op_image_embedding() -> Iterator[None]:
-    """While it is open, lerobot's ``embed_images`` embeds only tables that need it, and ``datasets``
-    gives each table made with ``Dataset.from_dict`` a random fingerprint instead of hashing all of it
-    (the table is written and dropped; ``datasets`` does the same for any uncached result)."""
+    """While it is open, lerobot's ``embed_images`` embeds only tables that need it, and tables get
+    random fingerprints (:func:`random_table_fingerprints`)."""
     embed_images = lerobot_io_utils.embed_images
-    fingerprint = datasets_arrow_dataset.generate_fingerprint
 
     def embed_images_unless_embedded(dataset):
         return dataset if images_embedded(dataset) else embed_images(dataset)
 
     lerobot_io_utils.embed_images = embed_images_unless_embedded
+    try:
+        with random_table_fingerprints():
+            yield
+    finally:
+        lerobot_io_utils.embed_images = embed_images
+
+
+@contextlib.contextmanager
+def random_table_fingerprints() -> Iterator[None]:
+    """While it is open, ``datasets`` gives each table made with ``Dataset.from_dict`` a random
+    fingerprint instead of hashing all of it with dill (19 % of an LP build's CPU): the fingerprint
+    names ``datasets``' cache files, and the in-memory tables lerobot writes and drops have none, so
+    they get what ``datasets`` gives any uncached result."""
+    fingerprint = datasets_arrow_dataset.generate_fingerprint
     datasets_arrow_dataset.generate_fingerprint = lambda _dataset: generate_random_fingerprint()
     try:
         yield
     finally:
-        lerobot_io_utils.embed_images = embed_images
         datasets_arrow_dataset.generate_fingerprint = fingerprint
 
 

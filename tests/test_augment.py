@@ -127,7 +127,7 @@ def test_sim_dataset_with_asor_cutouts_is_deterministic(sim_dataset, tmp_path, c
         assert len({p["cell"] for p in placements}) == len(placements)
 
 
-def test_skipping_lerobots_no_op_image_embedding_changes_no_byte(sim_dataset, tmp_path, capsys, monkeypatch):
+def test_skipping_lerobots_no_op_image_embedding_changes_no_cell(sim_dataset, tmp_path, capsys, monkeypatch):
     """add_features' copy runs without lerobot's row-by-row embedding pass (the streams hold their PNG
     bytes already): the data written is the same, cell for cell, with the same features, as with the
     pass (which also leaves a ``fingerprint`` of its map in the file's metadata)."""
