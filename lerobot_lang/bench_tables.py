@@ -267,7 +267,7 @@ def _run(cmd: list[str], log: Path, what: str, timeout_s: float | None = None) -
     log.parent.mkdir(parents=True, exist_ok=True)
     with log.open("w") as handle:
         try:
-            result = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT, text=True, timeout=timeout_s)
+            result = subprocess.run(cmd, stdout=handle, stderr=subprocess.STDOUT, text=True, timeout=timeout_s, check=False)
         except subprocess.TimeoutExpired:
             return
     if result.returncode != 0:

@@ -351,7 +351,7 @@ def test_console_script_prints_one_line_and_no_traceback(tmp_path):
     env = {**os.environ, "PYTHONWARNINGS": "ignore"}
     for source, src in (("languagepolicies", lp_src), ("asor", asor_src)):
         result = subprocess.run([LEROBOT_LANG, "build", source, "--src", src, "--out", tmp_path / "ds"],
-                                capture_output=True, text=True, timeout=120, env=env)  # fmt: skip
+                                capture_output=True, text=True, timeout=120, env=env, check=False)  # fmt: skip
         assert result.returncode == 2, result.stderr
         assert result.stderr.count("\n") == 1 and "Traceback" not in result.stderr, result.stderr
         assert result.stderr.startswith("lerobot-lang: error: ")

@@ -61,7 +61,7 @@ def test_path_fidelity_against_the_expert_path():
 def test_bench_rejects_bad_input(tmp_path):
     for extra, message in ((["--protocols", "storm"], "unknown protocol"), ([], "not a pretrained_model")):
         result = subprocess.run([str(CLI), "bench", "lp", "--policy", str(tmp_path), "--out", str(tmp_path / "o"), *extra],
-                                capture_output=True, text=True)
+                                capture_output=True, text=True, check=False)
         assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1
 
 
@@ -77,7 +77,7 @@ def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
     result = subprocess.run([str(CLI), "bench", "lp", "--policy", str(tmp_path / "ckpt"), "--out", str(out),
                              "--protocols", "interjection", "--task", "pick", "--episodes", "1", "--batch-size", "1",
                              "--rrd", "1", "--policy-arg=--env.episode_length=12"],
-                            capture_output=True, text=True, timeout=600)
+                            capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stderr[-3000:]
     rrds = sorted((out / "interjection" / "rrd").glob("rollout-*.rrd"))
     assert len(rrds) == 1 and f"recording: {rrds[0].resolve()}" in result.stdout
@@ -85,7 +85,7 @@ def test_bench_rrd_flag_records_rollouts_with_the_policys_attention(tmp_path):
     assert {"/observation.images.top", "/observation.images.top/detections", "/attention", "/action/pred",
             "/policy/phase", "/language/task"} <= entities
     verify = subprocess.run([str(Path(sys.executable).parent / "rerun"), "rrd", "verify", str(rrds[0])],
-                            capture_output=True, text=True)
+                            capture_output=True, text=True, check=False)
     assert verify.returncode == 0, verify.stderr
     attention = json.loads((out / "results.json").read_text())["protocols"]["interjection"]["Att"]
     assert attention in (0.0, 1.0)  # one pick interaction, attended or not

@@ -104,7 +104,7 @@ def test_a_merged_dataset_holds_its_sources_episodes_and_task_specs(tmp_path):
     config = write(tmp_path, text)
     spec = load_table(config)
     cmd = [str(CLI), "bench", "table", "--config", str(config), "--out", str(tmp_path / "tables" / "t"), "--datasets-only"]
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO, check=False)
     assert result.returncode == 0, result.stderr[-3000:]
     paths = {name: tmp_path / "tables" / "data" / dataset_folder(spec, name) for name in spec.datasets}
     assert all((path / "meta" / "info.json").is_file() for path in paths.values())
@@ -181,7 +181,7 @@ def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):
     config = write(tmp_path, TINY)
     out = tmp_path / "tables" / "tiny"
     cmd = [str(CLI), "bench", "table", "--config", str(config), "--out", str(out)]
-    result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO)
+    result = subprocess.run(cmd, capture_output=True, text=True, timeout=900, cwd=REPO, check=False)
     assert result.returncode == 0, result.stderr[-3000:]
     report = json.loads((out / "table.json").read_text())
     push = report["cells"]["lp"]["push"]
@@ -192,18 +192,18 @@ def test_a_tiny_table_builds_trains_scores_and_resumes(tmp_path):
     assert table == markdown(report, load_table(config)) and "| LP | " in table and "0.57" in table
     # a second run (here one row of it, as on a second core) keeps the dataset, the checkpoint and the scored row
     stamp = (out / "eval" / "lp" / "results.json").stat().st_mtime
-    again = subprocess.run([*cmd, "--rows", "lp"], capture_output=True, text=True, timeout=600, cwd=REPO)
+    again = subprocess.run([*cmd, "--rows", "lp"], capture_output=True, text=True, timeout=600, cwd=REPO, check=False)
     assert again.returncode == 0, again.stderr[-3000:]
     assert "rows lp trained and scored" in again.stdout
     assert (out / "eval" / "lp" / "results.json").stat().st_mtime == stamp
-    wrong = subprocess.run([*cmd, "--rows", "act"], capture_output=True, text=True, timeout=600, cwd=REPO)
+    wrong = subprocess.run([*cmd, "--rows", "act"], capture_output=True, text=True, timeout=600, cwd=REPO, check=False)
     assert wrong.returncode == 2 and "--rows: ['act'] not in" in wrong.stderr
     # --scored-only: with a second row not run yet, the table holds the scored row and names the other
     (tmp_path / "two").mkdir()
     two = write(tmp_path / "two", TINY.replace("policies:\n", "policies:\n  lp2: {label: LP2, config: "
                                                  "configs/train/lp_tabletop_pick.yaml, dataset: pick_2, steps: 3}\n"))
     partial = subprocess.run([str(CLI), "bench", "table", "--config", str(two), "--out", str(out), "--scored-only"],
-                             capture_output=True, text=True, timeout=600, cwd=REPO)
+                             capture_output=True, text=True, timeout=600, cwd=REPO, check=False)
     assert partial.returncode == 0, partial.stderr[-3000:]
     assert "| LP | " in partial.stdout and "Not run yet" in partial.stdout and "lp2" in partial.stdout
     assert json.loads((out / "table.json").read_text())["not_run"] == ["lp2"] and not (out / "train" / "lp2").exists()

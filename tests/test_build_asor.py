@@ -143,7 +143,7 @@ def test_same_tree_gives_identical_parquet(built, asor_src, tmp_path, scale):
 
 def test_lerobot_edit_dataset_info_reads_it(built):
     info = subprocess.run([BIN / "lerobot-edit-dataset", "--repo_id", "local/ds", "--root", built,
-                           "--operation.type", "info"], capture_output=True, text=True, timeout=120)  # fmt: skip
+                           "--operation.type", "info"], capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
     assert info.returncode == 0, info.stderr[-2000:]
 
 

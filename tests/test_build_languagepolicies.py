@@ -128,5 +128,5 @@ def test_sentence_the_parser_reads_differently_is_a_counted_warning(raw, tmp_pat
 
 def test_lerobot_edit_dataset_info_reads_it(built):
     info = subprocess.run([BIN / "lerobot-edit-dataset", "--repo_id", "local/ds", "--root", built,
-                           "--operation.type", "info"], capture_output=True, text=True, timeout=120)  # fmt: skip
+                           "--operation.type", "info"], capture_output=True, text=True, timeout=120, check=False)  # fmt: skip
     assert info.returncode == 0, info.stderr[-2000:]

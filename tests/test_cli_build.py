@@ -67,7 +67,7 @@ def test_existing_out_is_refused(tmp_path, capsys):
 
 
 def test_console_script_exit_code():
-    result = subprocess.run([LEROBOT_LANG, "build", "sim", "--task", "fly"], capture_output=True, text=True, timeout=60)
+    result = subprocess.run([LEROBOT_LANG, "build", "sim", "--task", "fly"], capture_output=True, text=True, timeout=60, check=False)
     assert result.returncode == 2 and result.stderr.startswith("lerobot-lang build sim: error:")
 
 
@@ -148,7 +148,7 @@ def test_cli_builds_with_the_scripted_expert_and_the_same_seed_gives_identical_d
     for name in ("a", "b"):
         out = tmp_path / name
         argv = [LEROBOT_LANG, *build_args(out, "--seed", "0", "--camera-size", "64x64")]
-        result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600)
+        result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, check=False)
         assert result.returncode == 0, result.stderr[-3000:]
         assert "expert success rate" in result.stdout
         parquet[name] = {p.relative_to(out): p.read_bytes() for p in sorted(out.glob("data/**/*.parquet"))}

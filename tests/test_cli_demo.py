@@ -18,7 +18,7 @@ HEAVY_MODULES = ("torch", "lerobot", "mujoco", "lerobot_lang.envs", "dataset_bui
 
 def run(argv: list, timeout: float = 60) -> tuple[subprocess.CompletedProcess, float]:
     started = time.monotonic()
-    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=timeout)
+    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=timeout, check=False)
     return result, time.monotonic() - started
 
 

@@ -12,7 +12,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 def test_constraints_match_the_installed_dependency_closure():
     done = subprocess.run([sys.executable, ROOT / "tools" / "freeze_constraints.py", "--check"],
-                          capture_output=True, text=True, timeout=60)
+                          capture_output=True, text=True, timeout=60, check=False)
     assert done.returncode == 0, done.stderr
     pins = [line for line in (ROOT / "constraints.txt").read_text().splitlines() if line and not line.startswith("#")]
     names = [line.split("==")[0] for line in pins]

@@ -79,7 +79,7 @@ def pick_and_policy(tmp_path_factory):
     train = [BIN / "lerobot-train", f"--config_path={CONFIGS / 'lp_tabletop_pick.yaml'}", "--dataset.repo_id=local/pick",
              f"--dataset.root={data}", "--steps=20", "--save_freq=20", "--log_freq=10", "--env_eval_freq=0",
              f"--output_dir={tmp / 'train'}"]
-    done = subprocess.run([str(a) for a in train], capture_output=True, text=True, env=ENV, timeout=600)
+    done = subprocess.run([str(a) for a in train], capture_output=True, text=True, env=ENV, timeout=600, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     return data, tmp / "train" / "checkpoints" / "last" / "pretrained_model"
 
@@ -106,11 +106,11 @@ def test_a_dagger_round_yields_a_dataset_lerobots_merge_accepts_with_the_actor_c
     episodes = np.asarray(out.hf_dataset.with_format(None)["episode_index"])
     assert (actors[episodes < 2] == ACTOR_EXPERT).all()  # the demos
     assert set(actors[episodes == 2]) == {ACTOR_EXPERT, ACTOR_POLICY}  # the rollout: both acted
-    assert subprocess.run([str(BIN / "lerobot-lang"), "check", "--root", str(tmp_path / "agg")], env=ENV).returncode == 0
+    assert subprocess.run([str(BIN / "lerobot-lang"), "check", "--root", str(tmp_path / "agg")], env=ENV, check=False).returncode == 0
     merge = [BIN / "lerobot-edit-dataset", "--new_repo_id=local/merged", f"--new_root={tmp_path / 'merged'}",
              "--operation.type=merge", "--operation.repo_ids=['local/pick', 'local/rollouts']",
              f"--operation.roots=['{data}', '{work / 'round_1' / 'rollouts'}']"]
-    done = subprocess.run([str(a) for a in merge], capture_output=True, text=True, env=ENV, timeout=300)
+    done = subprocess.run([str(a) for a in merge], capture_output=True, text=True, env=ENV, timeout=300, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     assert LeRobotDataset("local/merged", root=tmp_path / "merged").meta.total_episodes == 3
     # the same command again resumes after the last complete round: nothing to do

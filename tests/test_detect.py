@@ -121,7 +121,7 @@ def test_detect_rejects_bad_input_in_one_line(tmp_path):
                            "not a detector folder"),
                           (["eval", "--model", str(tmp_path), "--out", str(tmp_path / "e"), "--protocols", "storm"],
                            "unknown protocol")):
-        result = subprocess.run([str(CLI), "detect", *argv], capture_output=True, text=True, timeout=120)
+        result = subprocess.run([str(CLI), "detect", *argv], capture_output=True, text=True, timeout=120, check=False)
         assert result.returncode == 2 and message in result.stderr and len(result.stderr.strip().splitlines()) == 1
 
 
@@ -145,16 +145,16 @@ def test_annotate_adds_the_rows_to_a_camera_only_dataset_and_it_checks(tmp_path)
     save_detector(HeatmapDetector(DetectorConfig(image_size=(64, 64), score_threshold=0.0)).eval(), tmp_path / "det")
     out = tmp_path / "annotated"
     result = subprocess.run([str(CLI), "detect", "annotate", "--root", str(root), "--model", str(tmp_path / "det"),
-                             "--out", str(out)], capture_output=True, text=True, timeout=600)
+                             "--out", str(out)], capture_output=True, text=True, timeout=600, check=False)
     assert result.returncode == 0, result.stderr[-3000:]
     copy = LeRobotDataset("local/annotated", root=out, video_backend="pyav")
     assert tuple(copy.meta.features[OBS_OBJECTS]["shape"]) == (30,) and copy.meta.total_frames == 6
     rows = copy[0][OBS_OBJECTS].reshape(6, 5)
     assert (rows[:, 0] >= 0).all() and (rows[:, 1:] >= 0).all() and (rows[:, 1:] <= 1).all()
-    checked = subprocess.run([str(CLI), "check", "--root", str(out)], capture_output=True, text=True, timeout=600)
+    checked = subprocess.run([str(CLI), "check", "--root", str(out)], capture_output=True, text=True, timeout=600, check=False)
     assert checked.returncode == 0, checked.stdout[-2000:] + checked.stderr[-2000:]
     again = subprocess.run([str(CLI), "detect", "annotate", "--root", str(out), "--model", str(tmp_path / "det"),
-                            "--out", str(tmp_path / "twice")], capture_output=True, text=True, timeout=600)
+                            "--out", str(tmp_path / "twice")], capture_output=True, text=True, timeout=600, check=False)
     assert again.returncode == 2 and "--replace" in again.stderr and not (tmp_path / "twice").exists()
 
 

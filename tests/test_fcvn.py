@@ -379,7 +379,7 @@ def test_training_on_lerobot_frame_pairs(tiny_dataset):
 
 def run(argv: list) -> None:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
+    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO, env=env, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
 
 

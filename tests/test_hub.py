@@ -170,7 +170,7 @@ def test_unreachable_hub_fails_in_one_line_and_leaves_nothing(copy, tmp_path):
            "TMPDIR": str(scratch)}
     before = tree(copy)
     result = subprocess.run([LEROBOT_LANG, "push", "--root", copy, "--repo-id", "me/pick"], env=env,
-                            capture_output=True, text=True, timeout=120)
+                            capture_output=True, text=True, timeout=120, check=False)
     lines = error_lines(result.stderr)
     assert result.returncode == 1 and "Traceback" not in result.stderr and SECRET not in result.stderr, lines
     assert lines == ["lerobot-lang push: error: cannot push to the hub (ConnectError): [Errno 111] Connection refused"]

@@ -388,7 +388,7 @@ def test_task_aug_paraphrases_reach_forward(tiny_dataset, monkeypatch):
 
 
 def run(argv: list) -> None:
-    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO)
+    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
 
 

@@ -13,7 +13,7 @@ BIN = Path(sys.executable).parent
 
 
 def run(argv: list, cwd: Path) -> None:
-    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=cwd)
+    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=cwd, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
 
 

@@ -25,13 +25,13 @@ def train_and_replay(tmp_path: Path, config: str, steps: int, flags: list[str] =
     train = [BIN / "lerobot-train", f"--config_path={CONFIGS / config}", "--dataset.repo_id=local/demos",
              f"--dataset.root={data}", f"--steps={steps}", f"--save_freq={steps}", "--log_freq=500", "--env_eval_freq=0",
              "--dataset.video_backend=frame_cache", f"--output_dir={tmp_path / 'train'}", *flags]
-    done = subprocess.run([str(a) for a in train], capture_output=True, text=True, env=env, timeout=600)
+    done = subprocess.run([str(a) for a in train], capture_output=True, text=True, env=env, timeout=600, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     bench = [BIN / "lerobot-lang", "bench", "lp", "--policy", tmp_path / "train/checkpoints/last/pretrained_model",
              "--out", tmp_path / "bench", "--task", "pick", "--protocols", "benign", "--episodes", "2", "--batch-size", "1",
              f"--policy-arg=--env.scene_seeds={seeds}", "--policy-arg=--env.observation_height=32",
              "--policy-arg=--env.observation_width=32"]
-    done = subprocess.run([str(a) for a in bench], capture_output=True, text=True, env=env, timeout=300)
+    done = subprocess.run([str(a) for a in bench], capture_output=True, text=True, env=env, timeout=300, check=False)
     assert done.returncode == 0, done.stderr[-2000:]
     return json.loads((tmp_path / "bench" / "results.json").read_text())["protocols"]["benign"]
 

@@ -238,7 +238,7 @@ def test_save_pretrained_round_trip(tmp_path):
 
 def run(argv: list) -> None:
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO, env=env)
+    result = subprocess.run([str(a) for a in argv], capture_output=True, text=True, timeout=600, cwd=REPO, env=env, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
 
 
@@ -276,13 +276,13 @@ def test_a2c_fine_tunes_and_writes_a_loadable_checkpoint(trained, tiny_dataset, 
 
 def test_a2c_cli_help_and_one_line_errors(tmp_path):
     help_text = subprocess.run([str(Path(sys.executable).parent / "lerobot-lang"), "a2c", "--help"], capture_output=True,
-                               text=True, cwd=REPO).stdout
+                               text=True, cwd=REPO, check=False).stdout
     assert "examples:" in help_text and "--il-weight" in help_text
     (tmp_path / "ckpt").mkdir()
     (tmp_path / "ckpt" / "config.json").write_text(json.dumps({"type": "act"}))
     result = subprocess.run([str(Path(sys.executable).parent / "lerobot-lang"), "a2c", "--policy", str(tmp_path / "ckpt"),
                              "--dataset", str(tmp_path), "--out", str(tmp_path / "out")],
-                            capture_output=True, text=True, cwd=REPO)
+                            capture_output=True, text=True, cwd=REPO, check=False)
     assert result.returncode == 2 and "config.json: field 'type' is 'act'" in result.stderr
     assert "Traceback" not in result.stderr and len(result.stderr.strip().splitlines()) == 1
 

@@ -536,7 +536,7 @@ def test_lerobot_train_then_eval_on_lang_tabletop_for_every_type(asor_dataset, t
                          "--eval.batch_size=1", f"--output_dir={out / 'eval'}"])
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     result = subprocess.run([sys.executable, "-c", SCRIPTS, json.dumps(commands)], capture_output=True, text=True,
-                            timeout=600, cwd=REPO, env=env)
+                            timeout=600, cwd=REPO, env=env, check=False)
     assert result.returncode == 0, result.stderr[-4000:]
     for policy_type in TYPES:
         saved = json.loads((tmp_path / policy_type / "train/checkpoints/last/pretrained_model/config.json").read_text())

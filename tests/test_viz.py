@@ -65,7 +65,7 @@ def test_rrd_has_lerobot_frames_and_our_entities(dataset, tmp_path):
     entry = read_episode_entries(dataset)[1]
     assert frames["/language/subtask"] == [s["start"] for s in entry["subtasks"]]
     assert frames["/language/interjection"] == [i["frame"] for i in entry["interjections"]]
-    verify = subprocess.run([RERUN, "rrd", "verify", rrd], capture_output=True, text=True, timeout=60)
+    verify = subprocess.run([RERUN, "rrd", "verify", rrd], capture_output=True, text=True, timeout=60, check=False)
     assert verify.returncode == 0, verify.stderr
     assert len(rx.RrdReader(rrd).blueprints()) == 1
 

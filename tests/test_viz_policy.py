@@ -39,11 +39,11 @@ def test_viz_with_policy_logs_attention_predictions_and_phase(tmp_path):
     out = tmp_path / "rrd" / "episode_0_lp.rrd"
     out.parent.mkdir()
     result = subprocess.run([str(BIN / "lerobot-lang"), "viz", "--root", str(data), "--out", str(out),
-                             "--policy", str(tmp_path / "ckpt")], capture_output=True, text=True, timeout=300)
+                             "--policy", str(tmp_path / "ckpt")], capture_output=True, text=True, timeout=300, check=False)
     assert result.returncode == 0, result.stderr[-3000:]
     rrd = Path(result.stdout.strip().splitlines()[-1])
     assert rrd == out.resolve() and [p.name for p in out.parent.iterdir()] == [out.name]  # no partial folder left
     entities = set(RrdReader(str(rrd)).store().schema().entity_paths())
     assert {"/attention", "/action/pred", "/policy/phase", "/observation.images.top/detections"} <= entities
-    verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True)
+    verify = subprocess.run([str(BIN / "rerun"), "rrd", "verify", str(rrd)], capture_output=True, text=True, check=False)
     assert verify.returncode == 0, verify.stderr

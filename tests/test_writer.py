@@ -133,7 +133,7 @@ def test_same_records_give_identical_parquet(records, dataset_root, tmp_path):
 
 
 def run_tool(name: str, *args) -> subprocess.CompletedProcess:
-    return subprocess.run([BIN / name, *map(str, args)], capture_output=True, text=True, timeout=120)
+    return subprocess.run([BIN / name, *map(str, args)], capture_output=True, text=True, timeout=120, check=False)
 
 
 def viz_args(repo_id: str, root: Path, output_dir: Path) -> list:
@@ -201,7 +201,7 @@ def test_existing_output_needs_overwrite(records, tmp_path):
 
 
 def test_next_build_restores_a_dataset_a_dead_build_had_moved_aside(records, tmp_path):
-    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True, check=False)
     previous = build(tmp_path / f".ds.partial-{int(dead.stdout)}" / "previous", records[:1])
     with pytest.raises(FileExistsError, match="already exists"):
         build(tmp_path / "ds", records[1:])

@@ -103,7 +103,7 @@ def train_and_eval_lp(dataset: Path, repo_id: str, task: str, out: Path, steps: 
     for script, argv in (("lerobot-train", train_arguments(dataset, repo_id, out, steps)),
                          ("lerobot-eval", eval_arguments(checkpoint, task, out, episodes))):
         print(f"[demo] {script} ...", flush=True)
-        result = subprocess.run([str(Path(sys.executable).parent / script), *argv], capture_output=True, text=True)
+        result = subprocess.run([str(Path(sys.executable).parent / script), *argv], capture_output=True, text=True, check=False)
         log = out / f"{script}.log"
         log.write_text(result.stdout + result.stderr)
         if result.returncode != 0:
@@ -162,7 +162,7 @@ def eval_shipped(checkpoint: Path, out: Path, episodes: int) -> tuple[float, lis
             "--policy.restart_on_new_command=true", f"--env.record_dir={out / 'records'}",
             f"--env.record_rollouts={episodes}", f"--seed={SHIPPED_EVAL_SEED}"]
     print(f"[demo] lerobot-eval of the shipped checkpoint on {episodes} scenes ...", flush=True)
-    result = subprocess.run([str(Path(sys.executable).parent / "lerobot-eval"), *argv], capture_output=True, text=True)
+    result = subprocess.run([str(Path(sys.executable).parent / "lerobot-eval"), *argv], capture_output=True, text=True, check=False)
     log = out / "lerobot-eval.log"
     log.write_text(result.stdout + result.stderr)
     if result.returncode != 0:
