@@ -5,8 +5,8 @@ for sharded builds and DAgger's rounds, ``dataset_tools.add_features`` for ``aug
 passes the table through ``io_utils.embed_images``: a row-by-row ``datasets.map(embed_table_storage)``
 that reads image files named by path into the table. The frames those tools write already hold their
 bytes (read from parquet, or encoded from arrays by ``Dataset.from_dict``), so the pass changes nothing
-and costs several ms a frame (a 19,000-frame PNG merge: 296 s with it, 10 s without, on this project's
-CPU). :func:`skip_no_op_image_embedding` runs it only where some image cell lacks its bytes.
+and costs several ms a frame (a 19,000-frame PNG merge: 248 s with it, 12 s without, on this project's
+CPU; `benchmarks/merge_time.py`). :func:`skip_no_op_image_embedding` runs it only where some image cell lacks its bytes.
 """
 
 from __future__ import annotations
