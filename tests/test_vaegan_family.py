@@ -25,7 +25,10 @@ from lerobot_lang.policies.common.vaegan.losses import (
     mdn_mode,
     mdn_nll,
 )
-from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import in_one_pass
+from lerobot_lang.policies.common.vaegan.modeling_vaegan_base import (
+    in_one_pass,
+    sample_and_prior,
+)
 from lerobot_lang.policies.common.vaegan.networks import (
     ConvEncoder,
     Generator,
@@ -229,6 +232,40 @@ def test_motor_latent_mean_trains_the_motor_on_mu_and_sample_on_a_fresh_draw(pol
         make_policy(policy_type, mdn_readout="median")
 
 
+@pytest.mark.parametrize("policy_type", list(TYPES))
+def test_motor_keypoints_give_the_motor_where_things_are_and_train_through_its_loss(policy_type):
+    """``motor_keypoints`` K: the motor reads 2K soft arg-max coordinates beside z; they move with what
+    the frame shows, and the motor's NLL trains the maps that make them."""
+    plain, policy = make_policy(policy_type), make_policy(policy_type, motor_keypoints=3)
+    assert policy.motor.norms[0].normalized_shape[0] == plain.motor.norms[0].normalized_shape[0] + 6
+    policy.train()
+    assert np.isfinite(policy.forward(training_batch())[0].item())
+    policy.zero_grad()
+    policy._motor_loss(*_motor_loss_inputs(policy)).backward()
+    assert any(p.grad is not None and p.grad.abs().sum() > 0 for p in policy.encoder.keypoints.parameters())
+    policy.eval()
+    frames = torch.full((2, 3, 32, 32), 0.3)
+    paint(frames[0], CORNERS[0], RED)
+    paint(frames[1], CORNERS[3], RED)
+    task = task_one_hot(torch.tensor([1, 1]))
+    with torch.no_grad():
+        keypoints = policy.encode(frames, task)[2]
+    assert keypoints.shape == (2, 6) and bool((keypoints.abs() <= 1).all())
+    assert not torch.allclose(keypoints[0], keypoints[1], atol=1e-3)
+    with pytest.raises(ValueError, match="motor_keypoints"):
+        make_policy(policy_type, motor_keypoints=-1)
+
+
+def _motor_loss_inputs(policy):
+    """(motor latents, task one-hot, batch, steps) of ``training_batch()``: the motor loss alone."""
+    batch = training_batch()
+    class_ids, task = policy._task(batch)
+    steps = policy._sequence_length(batch)
+    frames = policy._network_frames(batch[CAM])
+    encoded = sample_and_prior(*policy.encode(frames, task.repeat_interleave(steps, 0)), "mean")
+    return [encoded.motor], task, batch, steps
+
+
 def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> None:
     """One process of a 2-process gloo run: lerobot's DDP wrapping (find_unused_parameters), one training
     forward + backward on this rank's own batch; rank 0 saves every rank's D parameters and G gradients."""
@@ -414,7 +451,7 @@ def test_window_inference_pads_the_episode_start_with_its_first_frame_as_lerobot
     first = policy.select_action(obs)
     with torch.no_grad():  # the unroll training makes on a window at the episode's first frame
         task = policy._inference_task(obs)
-        mu, _ = policy.encode(policy._network_frames(obs[CAM]), task)
+        mu, _, _ = policy.encode(policy._network_frames(obs[CAM]), task)
         z, state = mu[:, None].expand(-1, 3, -1), obs[OBS_STATE][:, None].expand(-1, 3, -1)
         logit_pi, means, _, _ = policy.motor(policy._motor_inputs(z, task, state))
         readouts = {r: f(logit_pi[:, -1], policy._command_means(means, state)[:, -1])
@@ -672,8 +709,8 @@ def test_in_one_pass_gives_each_stream_what_its_own_call_gives():
     images = [torch.rand(n, 3, 16, 16) for n in (6, 2, 2)]
     tasks = [torch.rand(n, 3) for n in (6, 2, 2)]
     together = in_one_pass(encoder, images, tasks)
-    assert [tuple(o.shape[0] for o in outputs) for outputs in together] == [(6, 6), (2, 2), (2, 2)]
-    for (mu, log_sigma), image, task in zip(together, images, tasks, strict=True):
+    assert [tuple(o.shape[0] for o in outputs) for outputs in together] == [(6, 6, 6), (2, 2, 2), (2, 2, 2)]
+    for (mu, log_sigma, _), image, task in zip(together, images, tasks, strict=True):
         alone = encoder(image, task)
         torch.testing.assert_close(mu, alone[0], rtol=1e-5, atol=1e-5)
         torch.testing.assert_close(log_sigma, alone[1], rtol=1e-5, atol=1e-5)

@@ -39,7 +39,7 @@ class AsorEAPolicy(VaeGanMdnFramework):
         attention, shape_logits, colour_logits = self.attention(image, task)
         return attention, apply_attention(image, attention), (shape_logits, colour_logits)
 
-    def encode(self, image: torch.Tensor, task: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    def encode(self, image: torch.Tensor, task: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """E(M): the encoder sees only the masked frame, never the task (Sec. "ASOR with Explicit Attention")."""
         return self.encoder(self.attend(image, task)[1])
 
@@ -51,8 +51,8 @@ class AsorEAPolicy(VaeGanMdnFramework):
         tasks = [task if motor[suffix] else rows(task) for suffix in suffixes]
         attended = dict(zip(suffixes, in_one_pass(self.attention, [image[s] for s in suffixes], tasks), strict=True))
         masked = {suffix: apply_attention(image[suffix], attended[suffix][0]) for suffix in suffixes}
-        encoded = [sample_and_prior(mu, log_sigma, c.motor_latent)
-                   for mu, log_sigma in in_one_pass(self.encoder, [masked[suffix] for suffix in suffixes])]
+        encoded = [sample_and_prior(*encoding, c.motor_latent)
+                   for encoding in in_one_pass(self.encoder, [masked[suffix] for suffix in suffixes])]
         generated = in_one_pass(self.generator, [rows(stream.z) for stream in encoded])
         adversarial, masked_pairs, l1, classification = [], [], [], []
         for suffix, (frame_out, masked_out) in zip(suffixes, generated, strict=True):

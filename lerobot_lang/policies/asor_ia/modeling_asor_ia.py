@@ -27,7 +27,7 @@ class AsorIAPolicy(VaeGanMdnFramework):
         suffixes = tuple(RECONSTRUCTION_TARGETS)
         image = {suffix: frames[self.config.stream_key(suffix)] for suffix in suffixes}
         tasks = [task if suffix in self.motor_streams else rows(task) for suffix in suffixes]
-        encoded = dict(zip(suffixes, (sample_and_prior(mu, log_sigma, self.config.motor_latent) for mu, log_sigma
+        encoded = dict(zip(suffixes, (sample_and_prior(*encoding, self.config.motor_latent) for encoding
                                       in in_one_pass(self.encode, [image[suffix] for suffix in suffixes], tasks)), strict=True))
         reconstructions = in_one_pass(self.generator, [rows(stream.z) for stream in encoded.values()])
         pairs = [(reconstruction, rows(image[RECONSTRUCTION_TARGETS[suffix]]))

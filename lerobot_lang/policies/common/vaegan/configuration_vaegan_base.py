@@ -98,6 +98,13 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     reparameterised z = mu + sigma * eps, the one G decodes) or "mean" (mu_z, what it reads at
     inference). The encoder's sigma is at least e^-1 (its tanh-bounded log sigma, as the code), so
     "sample" trains the motor on latents noisier than inference's (RESULTS.md, issue 15 memorise)."""
+    motor_keypoints: int = 0
+    """K > 0 (ours, not the authors'): the encoder also gives the expected image coordinates of K learned
+    maps over its middle features (lerobot's ``SpatialSoftmax``; after the task's maps in a
+    task-conditioned encoder), and the motor network reads those 2K numbers beside z. The latent's
+    fully connected head learns the training scenes' layouts (RESULTS.md, issues 15 and 16: TFA's latent
+    places the target to 5.5 px in its 350 training scenes, 13.4 px in unseen ones); coordinates of a
+    soft arg-max do not depend on the layout. 0: the authors' motor input [z ; task (; state)]."""
     motor_uses_state: bool = True
     """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
     proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
@@ -169,6 +176,8 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
             raise ValueError(f"mdn_readout must be 'mode' or 'mean', got {self.mdn_readout!r}")
         if self.motor_latent not in ("sample", "mean"):
             raise ValueError(f"motor_latent must be 'sample' or 'mean', got {self.motor_latent!r}")
+        if self.motor_keypoints < 0:
+            raise ValueError(f"motor_keypoints must be 0 (off) or a number of keypoints, got {self.motor_keypoints}")
         check_inference_memory(self.inference_memory)
         self.check_action_chunks()
         if self.sequence_length < 1 or self.memory_reset_every < 1:

@@ -133,10 +133,11 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         self.vocabulary = TaskVocabulary(config.task_vocabulary) if config.task_code == "task_index" else None
         shape, widths, dz = config.image_shape, config.widths, config.latent_dim
         task_dim = config.task_dim
-        self.encoder = ConvEncoder(shape, widths, dz, task_dim if self.encoder_uses_task else 0, config.task_channels)
+        self.encoder = ConvEncoder(shape, widths, dz, task_dim if self.encoder_uses_task else 0, config.task_channels,
+                                   config.motor_keypoints)
         self.generator = Generator(shape, widths, dz, self.n_generated_images)
         self.discriminator = Discriminator(shape, widths, *config.label_sizes)
-        motor_inputs = dz + task_dim + (config.state_dim if config.motor_uses_state else 0)
+        motor_inputs = dz + 2 * config.motor_keypoints + task_dim + (config.state_dim if config.motor_uses_state else 0)
         # with action chunks each MDN component is a Gaussian over the whole chunk (chunk_size x action_dim)
         self.motor = MotorMDN(motor_inputs, config.motor_hidden, config.mdn_components,
                               config.action_dim * config.chunk_size, diagonal=config.mdn_sigma == "diagonal")
@@ -150,8 +151,8 @@ class VaeGanMdnFramework(PreTrainedPolicy):
 
     # ------------------------------------------------------------------ type hooks
 
-    def encode(self, image: torch.Tensor, task: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        """(mu_z, log_sigma_z) of a frame."""
+    def encode(self, image: torch.Tensor, task: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(mu_z, log_sigma_z, keypoints) of a frame (keypoints: (N, 2 * ``motor_keypoints``))."""
         return self.encoder(image, task if self.encoder_uses_task else None)
 
     def visual_pass(self, frames: dict[str, torch.Tensor], task: torch.Tensor, class_ids: torch.Tensor,
@@ -180,8 +181,8 @@ class VaeGanMdnFramework(PreTrainedPolicy):
     def predict_action_chunk(self, batch: dict, **kwargs) -> torch.Tensor:
         """(B, chunk_size, A): the next normalised commands from the current frame, state and task."""
         task = self._inference_task(batch)
-        mu, _ = self.encode(self._network_frames(batch[self.config.camera_key]), task)
-        z, state = mu[:, None], batch[OBS_STATE][:, None]
+        mu, _, keypoints = self.encode(self._network_frames(batch[self.config.camera_key]), task)
+        z, state = torch.cat([mu, keypoints], dim=-1)[:, None], batch[OBS_STATE][:, None]
         if self.config.inference_memory == "window":
             z, state = self._windowed(z, state)
             memory = None
@@ -408,17 +409,20 @@ class VaeGanMdnFramework(PreTrainedPolicy):
 
 class EncodedStream(NamedTuple):
     """One stream's latents: ``z`` sampled (G decodes it), ``motor`` what the motor network reads
-    (``config.motor_latent``: the same sample, or the mean mu_z) and the KL prior term."""
+    (``config.motor_latent``: the same sample, or the mean mu_z; then the encoder's keypoints, if any)
+    and the KL prior term."""
 
     z: torch.Tensor
     motor: torch.Tensor
     prior: torch.Tensor
 
 
-def sample_and_prior(mu: torch.Tensor, log_sigma: torch.Tensor, motor_latent: str = "sample") -> EncodedStream:
-    """The sampled z, the motor network's latent and the KL prior term of one encoded stream."""
+def sample_and_prior(mu: torch.Tensor, log_sigma: torch.Tensor, keypoints: torch.Tensor,
+                     motor_latent: str = "sample") -> EncodedStream:
+    """The sampled z, the motor network's input of the frame and the KL prior term of one encoded stream."""
     z = sample_latent(mu, log_sigma)
-    return EncodedStream(z, z if motor_latent == "sample" else mu, kl_to_standard_normal(mu, log_sigma))
+    motor = torch.cat([z if motor_latent == "sample" else mu, keypoints], dim=-1)
+    return EncodedStream(z, motor, kl_to_standard_normal(mu, log_sigma))
 
 
 def in_one_pass(network, *streams: list[torch.Tensor]) -> list[tuple[torch.Tensor, ...]]:

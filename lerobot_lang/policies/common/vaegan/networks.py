@@ -6,7 +6,10 @@ by ``widths`` (their density-8 tower is 128-256-512-1024 at 128x128; see the con
 * :class:`ConvEncoder` E: four 4x4 stride-2 convs (BN, leaky ReLU) to H/16 x W/16, then the mean and
   log-sigma heads of size d_z (log-sigma through tanh, as the code). With ``task_dim`` the task
   one-hot is mapped to a few feature maps concatenated after the second conv ("somewhere in the
-  middle of the CNN layers", Fig. 5.2; Pay-Attention's Encoder_text_tower).
+  middle of the CNN layers", Fig. 5.2; Pay-Attention's Encoder_text_tower). With ``keypoints`` K
+  (ours, not the authors'), also the expected (x, y) of K learned maps over those H/4 x W/4 features
+  (lerobot's ``SpatialSoftmax``), which the motor network reads beside z: where things are, in
+  coordinates that do not depend on the scene's layout (RESULTS.md, issues 15 and 16).
 * :class:`Generator` G: z -> H/16 x W/16 map -> four 4x4 stride-2 deconvs -> ``n_images`` RGB images
   in [0, 1] (TFA and ASOR-EA generate [frame ; masked frame], the code's 6-channel output).
 * :class:`Discriminator` D: four 4x4 stride-2 convs; its last conv features ``f_D`` (feature matching,
@@ -21,6 +24,7 @@ from __future__ import annotations
 
 import torch
 import torch.nn.functional as F
+from lerobot.policies.diffusion.modeling_diffusion import SpatialSoftmax
 from torch import nn
 
 
@@ -38,27 +42,30 @@ def up(in_channels: int, out_channels: int) -> nn.Sequential:
 
 
 class ConvEncoder(nn.Module):
-    """E(x[, task]) -> (mu_z, log_sigma_z), eq 4.1 / 5.7."""
+    """E(x[, task]) -> (mu_z, log_sigma_z, keypoints), eq 4.1 / 5.7; keypoints (N, 2K), empty when K = 0."""
 
     def __init__(self, image_shape: tuple[int, int, int], widths: tuple[int, ...], latent_dim: int,
-                 task_dim: int = 0, task_channels: int = 8):
+                 task_dim: int = 0, task_channels: int = 8, keypoints: int = 0):
         super().__init__()
         channels, height, width = image_shape
         w1, w2, w3, w4 = widths
         self.task_maps = nn.Linear(task_dim, task_channels) if task_dim else None
         self.stem = nn.Sequential(down(channels, w1, norm=False), down(w1, w2))
-        self.body = nn.Sequential(down(w2 + (task_channels if task_dim else 0), w3), down(w3, w4))
+        middle = w2 + (task_channels if task_dim else 0)
+        self.body = nn.Sequential(down(middle, w3), down(w3, w4))
         flat = w4 * (height // 16) * (width // 16)
         self.mu = nn.Linear(flat, latent_dim)
         self.log_sigma = nn.Linear(flat, latent_dim)
+        self.keypoints = SpatialSoftmax((middle, height // 4, width // 4), num_kp=keypoints) if keypoints else None
 
-    def forward(self, image: torch.Tensor, task: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor]:
+    def forward(self, image: torch.Tensor, task: torch.Tensor | None = None) -> tuple[torch.Tensor, ...]:
         features = self.stem(image)
         if self.task_maps is not None:
             maps = self.task_maps(task)[:, :, None, None].expand(-1, -1, *features.shape[-2:])
             features = torch.cat([features, maps], dim=1)
         flat = self.body(features).flatten(1)
-        return self.mu(flat), torch.tanh(self.log_sigma(flat))  # tanh-bounded log sigma, as the code
+        keypoints = features.new_zeros(features.shape[0], 0) if self.keypoints is None else self.keypoints(features).flatten(1)
+        return self.mu(flat), torch.tanh(self.log_sigma(flat)), keypoints  # tanh-bounded log sigma, as the code
 
 
 class Generator(nn.Module):
