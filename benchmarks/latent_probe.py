@@ -5,8 +5,9 @@ pick unseen scenes).
         --checkpoint outputs/tables/asor_table_5_1/train/tfa/checkpoints/last/pretrained_model \\
         --root outputs/tables/data/pick_350-fa592e00 [--unseen-root outputs/probe/pick_unseen_100]
 
-The motor network reads only the encoder's mean mu_z, the task one-hot and the joints, so a policy
-can reach an unseen scene's target only if mu_z carries the target's image position. This reads the
+The motor network reads only the encoder's mean mu_z (and its keypoints, with ``motor_keypoints``),
+the task one-hot and the joints, so a policy can reach an unseen scene's target only if those carry
+the target's image position ("mu_z" below: mu_z and the keypoints, when the policy has them). This reads the
 first ``--frames`` frames of every episode (the target has not moved yet), encodes them as the
 policy does at inference, and fits probes from [mu_z ; task one-hot] to the target's box centre
 (x, y in [0, 1] image units) on the first ``--train-episodes`` episodes of ``--root``; it reports R²
@@ -70,8 +71,10 @@ def features(policy, images: torch.Tensor, ids: torch.Tensor) -> dict[str, np.nd
 
     task = task_one_hot(ids)
     frames = policy._network_frames(images)
-    mu = torch.cat([policy.encode(frames[i : i + 256], task[i : i + 256])[0] for i in range(0, len(frames), 256)])
-    return {"mu_z": torch.cat([mu, task], 1).numpy(), "pixels": torch.cat([frames.flatten(1), task], 1).numpy()}
+    # what the motor reads of a frame: mu_z, then the encoder's keypoints when the policy has motor_keypoints
+    motor = torch.cat([torch.cat(policy.encode(frames[i : i + 256], task[i : i + 256])[::2], 1)
+                       for i in range(0, len(frames), 256)])
+    return {"mu_z": torch.cat([motor, task], 1).numpy(), "pixels": torch.cat([frames.flatten(1), task], 1).numpy()}
 
 
 def probes():

@@ -52,12 +52,13 @@ def write(tmp_path: Path, text: str) -> Path:
 def test_every_shipped_table_config_loads_and_names_existing_train_configs():
     tables = sorted(p for p in (REPO / "configs" / "eval").glob("*.yaml") if p.name != "lp_tabletop_pick.yaml")
     assert {p.stem for p in tables} == {"asor_table_5_1", "tfa_push_recovery", "deb_fcvn_lp", "rvlnbert_vs_lp",
-                                        "a2c_finetune", "ers_table_3_1", "tfa_training_scenes", "deb_fcvn_lp_2000"}
+                                        "a2c_finetune", "ers_table_3_1", "tfa_training_scenes", "deb_fcvn_lp_2000",
+                                        "asor_table_5_1_keypoints", "tfa_push_recovery_keypoints"}
     for path in tables:
         spec = load_table(path)
         for recipe in spec.policies.values():
             assert recipe.config is None or (REPO / recipe.config).is_file(), (path, recipe.config)
-        budgets = {r.minutes for r in spec.policies.values() if r.a2c is None and r.steps is None}
+        budgets = {r.minutes for r in spec.policies.values() if r.a2c is None and r.steps is None and r.checkpoint is None}
         assert budgets <= {45.0}, (path, budgets)  # issue 16: the same budget for every row, <= 45 CPU-minutes
     counter = load_table(REPO / "configs" / "eval" / "rvlnbert_vs_lp.yaml").policies["rvlnbert_counter"]
     assert counter.steps == 14_400  # the updates the plain rvlnbert row made in its 45 minutes (RESULTS.md)
