@@ -1,7 +1,10 @@
 # Why the VAE-GAN family picks its training scenes but not unseen ones (issues 15 and 16): TFA in its
 # CPU preset trained for the same 45 minutes of one core on 350 or on 2,000 demos (the 2,000 hold the
 # 350's scenes: the same --seed), scored on the same 100 unseen scenes. benchmarks/latent_probe.py
-# reads how well each checkpoint's latent places the target in seen and in unseen scenes.
+# reads how well each checkpoint's latent places the target in seen and in unseen scenes. Two more
+# rows: the networks on the camera's 64x64 frames (--policy.image_size=64, the preset's 32 doubled), and
+# --policy.motor_keypoints=16 (the motor reads 16 soft arg-max coordinates of the encoder's features
+# beside z; ours), the latter asor_table_5_1_keypoints.yaml's TFA row (run it first).
 #   lerobot-lang bench table --config configs/eval/tfa_training_scenes.yaml     # -> outputs/tables/tfa_training_scenes/table.md
 name: tfa_training_scenes
 title: "TFA: 350 vs 2,000 training scenes, the same 45 CPU-minutes"
@@ -14,7 +17,9 @@ datasets:
 policies:
   tfa_350: {label: "TFA, 350 demos", config: configs/train/tfa_tabletop_pick_cpu.yaml, dataset: pick_350, minutes: 45}
   tfa_2000: {label: "TFA, 2,000 demos", config: configs/train/tfa_tabletop_pick_cpu.yaml, dataset: pick_2000, minutes: 45}
+  tfa_350_keypoints: {label: "TFA + 16 keypoints, 350 demos", checkpoint: outputs/tables/asor_table_5_1_keypoints/train/tfa/checkpoints/last/pretrained_model}
+  tfa_2000_64px: {label: "TFA at 64x64, 2,000 demos", config: configs/train/tfa_tabletop_pick_cpu.yaml, dataset: pick_2000, minutes: 45, args: [--policy.image_size=64]}
 columns:
   unseen scenes: benign
 metrics: [success]
-order: [tfa_350, tfa_2000]
+order: [tfa_350, tfa_2000]  # the other rows are levers beside them, not an ordering claim
