@@ -8,12 +8,11 @@ cells match.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import shutil
-import time
 from pathlib import Path
 
 import pyarrow.parquet as pq
+from embedding_pass_timing import time_with_and_without_the_skip
 
 from lerobot_lang import image_embedding
 from lerobot_lang.augment.asor import augment_asor
@@ -25,14 +24,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="scratch folder (replaced)")
     args = parser.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
-    seconds = {}
-    for name in ("ours", "lerobots"):
-        if name == "lerobots":
-            image_embedding.skip_no_op_image_embedding = contextlib.nullcontext  # lerobot's pass as it is
-        start = time.perf_counter()
-        augment_asor(args.root, args.out / name, sprites="sim", seed=0)
-        seconds[name] = time.perf_counter() - start
-        print(f"{name}: {seconds[name]:.1f} s", flush=True)
+    seconds = time_with_and_without_the_skip(lambda out: augment_asor(args.root, out, sprites="sim", seed=0), image_embedding, args.out)
     files = sorted((args.out / "ours" / "data").rglob("*.parquet"))
     same = all(pq.read_table(f).equals(pq.read_table(args.out / "lerobots" / f.relative_to(args.out / "ours"))) for f in files)
     print(f"augment asor-clutter on {args.root}: {seconds['ours']:.1f} s without lerobot's embedding pass, "

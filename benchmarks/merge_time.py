@@ -9,10 +9,10 @@ each and whether the merged data parquet is byte for byte the same.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import shutil
-import time
 from pathlib import Path
+
+from embedding_pass_timing import time_with_and_without_the_skip
 
 from dataset_builders import writer
 
@@ -23,14 +23,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, required=True, help="scratch folder (replaced)")
     args = parser.parse_args()
     shutil.rmtree(args.out, ignore_errors=True)
-    seconds = {}
-    for name in ("ours", "lerobots"):
-        if name == "lerobots":
-            writer.skip_no_op_image_embedding = contextlib.nullcontext  # lerobot's pass as it is
-        start = time.perf_counter()
-        writer.merge_datasets(args.roots, args.out / name, "local/merge_time")
-        seconds[name] = time.perf_counter() - start
-        print(f"{name}: {seconds[name]:.1f} s", flush=True)
+    seconds = time_with_and_without_the_skip(lambda out: writer.merge_datasets(args.roots, out, "local/merge_time"), writer, args.out)
     files = sorted((args.out / "ours" / "data").rglob("*.parquet"))
     same = all(f.read_bytes() == (args.out / "lerobots" / f.relative_to(args.out / "ours")).read_bytes() for f in files)
     print(f"merge of {len(args.roots)} datasets: {seconds['ours']:.1f} s without lerobot's embedding pass, "
