@@ -12,7 +12,9 @@
 # rounds on the aggregate's copy (`dagger --augment asor`).
 # Also scored: c_base, arm (c)'s start alone (what the DAgger rounds added to it).
 # Knobs: TYPE (fcvn_language | fcvn_attention | vaegan_mdn | tfa | rvlnbert | asor_ia | asor_ea | act), DEMOS (350), MINUTES (15),
-# EVAL (100), NOISE (0.02), ROUNDS (2), ROLLOUTS (20), SIDE (64). Arms (a) and (b) train side by side
+# EVAL (100), NOISE (0.02), ROUNDS (2), ROLLOUTS (20), SIDE (64), ROUND_MIN (minutes a DAgger round spends
+# outside training: rollouts, labelling, writing and merging the round's episodes; default 1 + DEMOS / 250,
+# since the merge copies the whole dataset: a round on 2,000 demos took ~10 min on 2026-12-24). Arms (a) and (b) train side by side
 # (one core each, OMP_NUM_THREADS=1). Writes $OUT/results.{md,json} and $OUT/curves.png (training loss).
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -20,7 +22,7 @@ export MUJOCO_GL=${MUJOCO_GL:-egl} OMP_NUM_THREADS=${OMP_NUM_THREADS:-1} HF_HUB_
 BIN=${BIN:-.venv/bin}
 OUT=${OUT:-outputs/three_arms}; TYPE=${TYPE:-fcvn_language}
 DEMOS=${DEMOS:-350}; MINUTES=${MINUTES:-15}; EVAL=${EVAL:-100}; NOISE=${NOISE:-0.02}
-ROUNDS=${ROUNDS:-2}; ROLLOUTS=${ROLLOUTS:-20}; SIDE=${SIDE:-64}
+ROUNDS=${ROUNDS:-2}; ROLLOUTS=${ROLLOUTS:-20}; SIDE=${SIDE:-64}; ROUND_MIN=${ROUND_MIN:-$((1 + DEMOS / 250))}
 CLEAN=$OUT/data/pick_$DEMOS; DART=$OUT/data/pick_${DEMOS}_dart$NOISE
 mkdir -p "$OUT/logs"
 
@@ -69,8 +71,8 @@ train a_bc "$(trained_on "$CLEAN")" "$MINUTES" & train b_dart "$(trained_on "$DA
  score b_dart "$OUT/train/b_dart/checkpoints/last/pretrained_model") &  # on the other core, one after the other
 BASE=$((MINUTES * 2 / 3)); START=$(date +%s)
 train c_base "$(trained_on "$DART")" "$BASE"
-# the rest of the budget, less ~1 min of rollouts per round, goes to the rounds' fine-tuning
-PER_MIN=$(( $(last_step c_base) / BASE )); LEFT=$(( (MINUTES - BASE) * 60 - ROUNDS * 60 ))
+# the rest of the budget, less ROUND_MIN per round outside training, goes to the rounds' fine-tuning
+PER_MIN=$(( $(last_step c_base) / BASE )); LEFT=$(( (MINUTES - BASE) * 60 - ROUNDS * ROUND_MIN * 60 ))
 STEPS=$(( PER_MIN * LEFT / 60 / ROUNDS )); (( STEPS >= 10 )) || STEPS=10  # a slow type (ACT) keeps to its budget
 echo "c: base $(last_step c_base) steps in $BASE min; DAgger $ROUNDS x $ROLLOUTS rollouts, $STEPS steps a round"
 $BIN/lerobot-lang dagger --policy "$OUT/train/c_base/checkpoints/last/pretrained_model" --root "$DART" \
