@@ -33,6 +33,10 @@ def main() -> None:
     parser.add_argument("overrides", nargs="*", help="policy.FIELD=VALUE")
     parser.add_argument("--batch-size", type=int, default=16)
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--compile", action="store_true",
+                        help="torch.compile (inductor) each of the policy's child networks in place first")
+    parser.add_argument("--channels-last", action="store_true",
+                        help="the policy's conv weights in torch.channels_last memory format")
     args = parser.parse_args()
 
     torch.set_num_threads(1)
@@ -46,7 +50,14 @@ def main() -> None:
     size = args.batch_size
     samples = [dataset[i] for i in random.Random(0).sample(range(len(dataset)), 10 * size)]
     batches = [pre(lerobot_collate_fn(samples[i * size:(i + 1) * size])) for i in range(10)]
+    if args.channels_last:
+        policy.to(memory_format=torch.channels_last)  # a conv with channels_last weights runs channels_last
     optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
+    if args.compile:
+        for name, child in policy.named_children():
+            if any(True for _ in child.parameters()):
+                child.compile()
+                print(f"compiled {name}")
 
     def step(batch):
         loss, _ = policy.forward(batch)
@@ -54,8 +65,10 @@ def main() -> None:
         loss.backward()
         optimizer.step()
 
+    began = time.perf_counter()
     for batch in batches[:3]:
         step(batch)
+    print(f"warm-up (3 steps{', compiling' if args.compile else ''}): {time.perf_counter() - began:.1f} s")
     passes = []
     for _ in range(args.repeats):
         began = time.perf_counter()

@@ -41,7 +41,8 @@ MEAN_METRICS = ("nDTW", "SDTW", "MAE", "Dst", "QDif")
 BUILD_FLAGS = {"task": "--task", "episodes": "--episodes", "seed": "--seed", "camera_size": "--camera-size",
                "image_storage": "--image-storage", "expert_noise": "--expert-noise", "protocol": "--protocol",
                "workers": "--workers"}
-ERS_FIELDS = {"train_scenes": 90, "test_scenes": 27, "trees": 200, "leaf": 20, "workers": 2, "approach_frame": "bearing"}
+ERS_FIELDS = {"train_scenes": 90, "test_scenes": 27, "trees": 200, "leaf": 20, "workers": 2, "approach_frame": "bearing",
+              "scene_map": False}
 SAVE_EVERY = 200  # saves of a minutes-budget run: the last one is at most this many steps before the timeout
 
 
@@ -122,6 +123,8 @@ def load_table(path: Path) -> TableSpec:
             raise InputError(f"{path}: an 'ers' table has no 'policies' or 'columns'")
         ers = where.mapping(raw["ers"], "ers")
         where.only(ers, "ers", set(ERS_FIELDS))
+        if not isinstance(ers.get("scene_map", False), bool):
+            raise InputError(f"{path}: ers.scene_map must be true or false, got {ers['scene_map']!r}")
         return TableSpec(**spec, ers={**ERS_FIELDS, **ers}, paper=where.mapping(raw.get("paper", {}), "paper"))
     datasets = {key: _dataset(where, key, value) for key, value in where.mapping(raw.get("datasets", {}), "datasets").items()}
     for recipe in datasets.values():
@@ -595,10 +598,12 @@ def run_ers_table(spec: TableSpec, out: Path) -> dict:
         _run([*ers, "generate", "--out", str(out / split), "--scenes", str(scenes), "--seed", str(seed),
               "--workers", str(e["workers"]), "--approach-frame", str(e["approach_frame"]), "--cache", str(cache)],
              out / "logs" / f"generate_{split}.log", f"ers generate ({split})")
-    model = out / f"model_scenes{e['train_scenes']}_trees{e['trees']}_leaf{e['leaf']}.skops"  # a changed forest or training set is a new model
+    features = "_map" if e["scene_map"] else ""
+    model = out / f"model_scenes{e['train_scenes']}_trees{e['trees']}_leaf{e['leaf']}{features}.skops"  # a changed forest, training set or feature set is a new model
     if not model.is_file():
         _run([*ers, "train", "--data", str(out / "train"), "--min-samples-leaf", str(e["leaf"]), "--trees",
-              str(e["trees"]), "--out", str(model)], out / "logs" / "train.log", "ers train")
+              str(e["trees"]), "--out", str(model), *(["--scene-map"] if e["scene_map"] else [])],
+             out / "logs" / "train.log", "ers train")
     evaluation = out / f"eval_{model.stem}"
     _run([*ers, "evaluate", "--data", str(out / "test"), "--model", str(model), "--out", str(evaluation)],
          out / "logs" / "evaluate.log", "ers evaluate")

@@ -53,7 +53,7 @@ def test_every_shipped_table_config_loads_and_names_existing_train_configs():
     tables = sorted(p for p in (REPO / "configs" / "eval").glob("*.yaml") if p.name != "lp_tabletop_pick.yaml")
     assert {p.stem for p in tables} == {"asor_table_5_1", "tfa_push_recovery", "deb_fcvn_lp", "rvlnbert_vs_lp",
                                         "a2c_finetune", "ers_table_3_1", "tfa_training_scenes", "deb_fcvn_lp_2000",
-                                        "asor_table_5_1_keypoints", "tfa_push_recovery_keypoints"}
+                                        "asor_table_5_1_keypoints", "tfa_push_recovery_keypoints", "ers_table_3_1_seed_features"}
     for path in tables:
         spec = load_table(path)
         for recipe in spec.policies.values():

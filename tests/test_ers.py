@@ -26,7 +26,15 @@ from lerobot_lang.ers.evaluate import (
     relevant_points,
     table_by_obstacle_count,
 )
-from lerobot_lang.ers.features import FEATURES, nearest_obstacle_points, scene_features
+from lerobot_lang.ers.features import (
+    CLEARANCE_CAP,
+    FEATURES,
+    SCENE_MAP,
+    feature_matrix,
+    nearest_obstacle_points,
+    scene_features,
+    scene_map_features,
+)
 from lerobot_lang.ers.scene import (
     ErsScene,
     Obstacle,
@@ -157,6 +165,43 @@ def test_features_of_a_hand_built_scene():
     np.testing.assert_allclose(f["FF"], [0.008 / 0.25, 0.008 / 1.25], atol=1e-12)  # eq. 3.5
 
 
+def test_the_scene_map_sees_which_side_of_the_cup_and_of_the_base_is_blocked():
+    """The scene map (ours): a 20 cm tall box east of the cup blocks the clearance on the cup's east
+    side, which is the side facing a base to the east (azimuth 0) and the far side for a base to the
+    west (azimuth 4); the polar band 10-25 cm shows its height there only; a base 40 cm east of the cup
+    has it 20 cm ahead (towards the cup), not 10 cm ahead, none behind."""
+    box = Obstacle(0.19, 0.0, 0.08, 0.1, 0.2, 0.0)  # x 0.15-0.23, |y| < 0.05
+    points = np.array([[0.8, 0.0], [-0.8, 0.0], [0.39, 0.0]])
+    f = [dict(zip(SCENE_MAP, row, strict=True)) for row in scene_map_features(ErsScene(0, (box,)), points)]
+    east, west, near = f
+    assert east["clearance_0"] == 0.0 and east["clearance_4"] == CLEARANCE_CAP
+    assert west["clearance_0"] == CLEARANCE_CAP and west["clearance_4"] == 0.0
+    assert east["polar_0_0"] == pytest.approx(0.2) and east["polar_8_0"] == 0.0
+    assert west["polar_8_0"] == pytest.approx(0.2) and west["polar_0_0"] == 0.0
+    assert east["polar_0_1"] == 0.0  # nothing 25-45 cm out
+    assert near["base_0_1"] == pytest.approx(0.2) and near["base_4_1"] == 0.0 and near["base_0_0"] == 0.0  # 20 / 10 cm
+    free = scene_map_features(ErsScene(0, ()), points)
+    assert free.shape == (3, len(SCENE_MAP)) and (free[:, :8] == CLEARANCE_CAP).all() and (free[:, 8:] == 0).all()
+    both = feature_matrix((*FEATURES, *SCENE_MAP), ErsScene(0, (box,)), points)
+    np.testing.assert_array_equal(both[:, len(FEATURES):], scene_map_features(ErsScene(0, (box,)), points))
+
+
+def test_the_scene_map_turns_with_the_scene():
+    """Turning a scene and the base positions together leaves the map as it was (it is read in the
+    frame of each base's line to the cup, as the bearing-frame labels are): the clearances exactly,
+    the raster's heights up to the cells a turned footprint's edge crosses, far closer than the map of
+    the turned scene from the bases left where they were."""
+    scene, points = sample_scene(7, n_obstacles=6), grid_points()
+    for degrees in (90.0, 37.5):  # multiples of the profiles' 2.5 deg bins
+        t = np.deg2rad(degrees)
+        turn = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+        turned = ErsScene(7, tuple(Obstacle(*(turn @ [o.x, o.y]), o.sx, o.sy, o.sz, o.yaw + t) for o in scene.obstacles))
+        before, after = scene_map_features(scene, points), scene_map_features(turned, points @ turn.T)
+        np.testing.assert_allclose(after[:, :8], before[:, :8], atol=1e-9)
+        unturned_bases = scene_map_features(turned, points)
+        assert np.abs(after - before).mean() < 0.15 * np.abs(unturned_bases - before).mean()
+
+
 def test_the_nearest_obstacle_point_matches_a_dense_walk_round_every_footprint():
     """L1 and its closest point from the one-pass edge search, against 2,000 points along each edge."""
     rng = np.random.default_rng(3)
@@ -277,6 +322,12 @@ def test_cli_train_evaluate_plot(generation, capsys):
     assert summary["features"][-1] == "ERS_empty" and summary["zero_below_steps"] == 0
     assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "m6.skops"),
                  "--cache", str(generation / "no_cache"), "--out", str(out / "eval7")]) == 2
+    assert main(["ers", "train", "--data", gen, "--trees", "10", "--scene-map", "--out", str(out / "map.skops")]) == 0
+    assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "map.skops"), "--out", str(out / "eval_map")]) == 0
+    summary = json.loads((out / "eval_map" / "report.json").read_text())["summary"]
+    assert summary["features"] == [*FEATURES, *SCENE_MAP]
+    assert main(["ers", "train", "--data", gen, "--scene-map", "--with-empty-ers", "--out", str(out / "y.skops")]) == 2
+    assert "pick one" in capsys.readouterr().err.splitlines()[-1]
     assert main(["ers", "train", "--data", str(generation / "nowhere"), "--out", str(out / "x.skops")]) == 2
     assert "not an 'ers generate' folder" in capsys.readouterr().err.splitlines()[-1]
     assert main(["ers", "plot", "--data", gen, "--scenes", "9", "--out", str(out / "p2")]) == 2

@@ -1,15 +1,20 @@
 # The ease-of-reach estimator against the brute force (seed 001, chapter 3, Table 3.1): brute-force
-# labels for 300 training scenes (seeds 0..; the paper's 100 gave ARE 0.0627 here, 300 give 0.0618)
-# and 27 test scenes (seeds 100000.., 3 per obstacle count 1-9), bagged regression trees on the seed's five features, ARE per obstacle count and the speed-up.
-#   lerobot-lang bench table --config configs/eval/ers_table_3_1.yaml     # ~35 min on 2 cores
+# labels for 600 training scenes (seeds 0..) and 27 test scenes (seeds 100000.., 3 per obstacle
+# count 1-9), bagged regression trees, ARE per obstacle count and the speed-up.
+# The trees read the seed's five features and the scene map (ours: 96 features of where the clutter
+# stands round the cup and the base, in the frame of the base's line to the cup; `ers train
+# --scene-map`). The seed's five alone, on the same labels: ers_table_3_1_seed_features.yaml
+# (give both the same --out to label the scenes once).
+#   lerobot-lang bench table --config configs/eval/ers_table_3_1.yaml --out outputs/ers_ring   # ~40 min on 2 cores
 # Goal (issue 16): mean ARE <= 0.04 over 1-9 obstacles (paper 0.046), estimator >= 1000 x faster than the brute force.
 name: ers_table_3_1
-title: "ERS estimator vs brute force (seed 001 Table 3.1)"
+title: "ERS estimator vs brute force (seed 001 Table 3.1), the seed's five features + the scene map"
 ers:
-  train_scenes: 300
+  train_scenes: 600   # RESULTS.md, issue 16: with the map, 300 -> 600 scenes lowered the ARE by 0.003
   test_scenes: 27
-  trees: 25         # the same ARE as 50 or 200 trees at leaf 20 (RESULTS.md), half the walk of 50
-  leaf: 20
+  trees: 25
+  leaf: 5             # the map's 101 features fit finer leaves than the five's 20 (RESULTS.md)
   workers: 2
   approach_frame: bearing
+  scene_map: true
 paper: {ARE by obstacles 1-9: [0.0276, 0.0343, 0.0395, 0.0435, 0.0471, 0.0507, 0.0544, 0.0571, 0.0602], mean: 0.0458}

@@ -26,7 +26,12 @@ is cached in --cache."""
 EPILOG_TRAIN = """examples:
   lerobot-lang ers train --data outputs/ers/train --out outputs/ers/model.skops
   lerobot-lang ers train --data outputs/ers/train outputs/ers/more --trees 200 --out outputs/ers/model.skops
-  lerobot-lang ers train --data outputs/ers/train --with-empty-ers --out outputs/ers/model6.skops"""
+  lerobot-lang ers train --data outputs/ers/train --with-empty-ers --out outputs/ers/model6.skops
+  lerobot-lang ers train --data outputs/ers/train --scene-map --trees 25 --min-samples-leaf 5 --out outputs/ers/map.skops
+
+--scene-map (ours, not the seed's) adds 96 features: where the clutter stands round the cup and the
+base, in the frame of the base's line to the cup (lerobot_lang/ers/features.py); benchmarks/RESULTS.md
+gives its ARE beside the seed's five on the same scenes."""
 
 EPILOG_EVALUATE = """examples:
   lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval
@@ -83,6 +88,8 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     train.add_argument("--seed", type=int, default=0, help="bagging seed")
     train.add_argument("--with-empty-ers", action="store_true",
                        help="add a sixth feature: the cached obstacle-free ERS of the point (the seed's stored map)")
+    train.add_argument("--scene-map", action="store_true",
+                       help="add 96 features of where the clutter stands round the cup and the base (ours, not the seed's)")
     train.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="empty-scene table cache (for --with-empty-ers)")
     train.set_defaults(run=run_train)
 
@@ -190,9 +197,11 @@ def run_train(args) -> int:
     from tqdm import tqdm
 
     from lerobot_lang.ers.estimator import ErsEstimator
-    from lerobot_lang.ers.features import EMPTY_ERS, FEATURES
+    from lerobot_lang.ers.features import EMPTY_ERS, FEATURES, SCENE_MAP
 
-    names = (*FEATURES, EMPTY_ERS) if args.with_empty_ers else FEATURES
+    if args.with_empty_ers and args.scene_map:
+        raise InputError("--with-empty-ers and --scene-map are two different feature sets: pick one")
+    names = (*FEATURES, EMPTY_ERS) if args.with_empty_ers else (*FEATURES, *SCENE_MAP) if args.scene_map else FEATURES
     x, y, max_cdgt, n_scenes = _features_and_labels(args.data, names, args.cache)
     start = time.perf_counter()
     with tqdm(total=1, desc=f"fitting {args.trees} trees on {len(x)} samples", unit="fit") as bar:
@@ -200,7 +209,9 @@ def run_train(args) -> int:
                                  min_samples_leaf=args.min_samples_leaf, feature_names=names).fit(x, y)
         bar.update(1)
     estimator.save(args.out)
-    print(f"trained on {len(x)} samples ({n_scenes} scenes, features {', '.join(names)}) "
+    described = ", ".join(FEATURES) + (f" + the {len(SCENE_MAP)}-feature scene map" if args.scene_map else
+                                       f", {EMPTY_ERS}" if args.with_empty_ers else "")
+    print(f"trained on {len(x)} samples ({n_scenes} scenes, features {described}) "
           f"in {time.perf_counter() - start:.1f} s -> {args.out}")
     return 0
 

@@ -12,11 +12,23 @@ All distances are in the table plane (m), to an obstacle's footprint rectangle:
   obstacle's centre floored at FF_MIN_DISTANCE so that a point on an obstacle stays finite.
 
 Optionally a sixth column, ERS_empty: the obstacle-free ERS of the point, which the seed says is
-computed once and "the robot can store this map, and recall it" (ch. 3). Our base keeps its yaw,
-so that map is not a function of L2 alone (the arm is not symmetric about its base axis).
+computed once and "the robot can store this map, and recall it" (ch. 3). With the approaches in the
+base's bearing frame (the default) that map is a function of L2 alone, so it adds nothing.
+
+Optionally (ours, not the seed's: :data:`SCENE_MAP`) a coarse map of where the clutter stands, read
+in the frame of the base's line to the cup, so that it turns with the scene as the labels do. The
+seed's five summarise the clutter by its nearest obstacle, one force-field sum and one rectangle;
+the estimator's error grew with the obstacle count whatever learner, label resolution or training
+set size we tried (RESULTS.md, issue 16), because they cannot say which of the cup's sides are
+blocked. The map: 8 approach clearances (the free half-width of a corridor CLEARANCE_LENGTH long
+running out of the cup towards each of the 8 approach azimuths), the tallest obstacle in 4 radial
+bands around the cup at 16 azimuths, and the tallest obstacle at 3 distances around the base at 8
+azimuths, all looked up in one height raster of the scene (``cv2.fillConvexPoly``).
 """
 
 from __future__ import annotations
+
+import functools
 
 import numpy as np
 
@@ -24,7 +36,21 @@ from lerobot_lang.ers.scene import ErsScene
 
 FEATURES = ("L1", "L2", "theta", "L3", "FF")
 EMPTY_ERS = "ERS_empty"
-FEATURE_SETS = (FEATURES, (*FEATURES, EMPTY_ERS))
+# The scene map (ours): its azimuths are relative to the base's bearing from the cup (index 0: the
+# cup's side facing the base, then counter-clockwise), as the approaches of ``approach_frame`` "bearing".
+MAP_AZIMUTHS = 8  # clearances and the base's surroundings: the seed's pi/4 approach spacing
+POLAR_AZIMUTHS = 16  # the clutter around the cup
+CLEARANCE_LENGTH, CLEARANCE_CAP = 0.25, 0.15  # m: corridor length out of the cup, the widest half-width reported
+POLAR_BANDS = ((0.10, 0.25), (0.25, 0.45), (0.45, 0.70), (0.70, 1.20))  # m from the cup's centre
+BASE_RADII = (0.10, 0.20, 0.35)  # m from the base
+PROFILE_BINS = 144  # azimuth bins of the profiles round the cup (2.5 deg: every map azimuth falls on a bin)
+POLAR_RADII = np.arange(0.10, 1.201, 0.05)  # m, the samples the polar bands pool
+POLAR_HALF_WINDOW = 4  # bins either side pooled into an azimuth (+-10 deg)
+RASTER_CELL, RASTER_HALF = 0.02, 2.0  # m: the height raster covers [-2, 2]^2 m around the cup
+SCENE_MAP = (tuple(f"clearance_{j}" for j in range(MAP_AZIMUTHS))
+             + tuple(f"polar_{j}_{b}" for j in range(POLAR_AZIMUTHS) for b in range(len(POLAR_BANDS)))
+             + tuple(f"base_{j}_{r}" for j in range(MAP_AZIMUTHS) for r in range(len(BASE_RADII))))
+FEATURE_SETS = (FEATURES, (*FEATURES, EMPTY_ERS), (*FEATURES, *SCENE_MAP))
 NO_OBSTACLE_DISTANCE = 3.0  # m, L1 when a scene has no obstacle
 MAX_WIDTH = 3.0  # m, L3 when nothing limits the path
 FF_MIN_DISTANCE = 0.05  # m
@@ -124,12 +150,90 @@ def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
+def height_raster(scene: ErsScene) -> np.ndarray:
+    """(n, n) float32, row y, column x: the tallest obstacle standing on each RASTER_CELL (0: free)."""
+    import cv2
+
+    n = int(round(2 * RASTER_HALF / RASTER_CELL))
+    raster = np.zeros((n, n), np.float32)
+    shift = 4  # vertices to 1/16 of a cell
+    for o in sorted(scene.obstacles, key=lambda o: o.sz):  # the lowest first, so the tallest is left on top
+        cells = (o.corners() + RASTER_HALF) / RASTER_CELL - 0.5  # OpenCV's pixel (i, j) is centred on (i, j)
+        corners = np.rint(cells * (1 << shift)).astype(np.int32)
+        cv2.fillConvexPoly(raster, corners, float(o.sz), lineType=cv2.LINE_8, shift=shift)
+    return raster
+
+
+def heights_at(raster: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """The raster's height under each point (..., 2); 0 off the raster."""
+    n = raster.shape[0]
+    ij = ((xy + RASTER_HALF) / RASTER_CELL).astype(np.intp)  # truncation = floor on the raster (xy > -RASTER_HALF)
+    ix, iy = ij[..., 0], ij[..., 1]
+    on = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n) & (xy[..., 0] > -RASTER_HALF) & (xy[..., 1] > -RASTER_HALF)
+    return np.where(on, raster.ravel()[np.where(on, iy * n + ix, 0)], 0.0)
+
+
+_RAYS = np.stack([np.cos(2 * np.pi * np.arange(PROFILE_BINS) / PROFILE_BINS),
+                  np.sin(2 * np.pi * np.arange(PROFILE_BINS) / PROFILE_BINS)], axis=1)  # (bins, 2) unit azimuths
+_POLAR_SAMPLES = POLAR_RADII[None, :, None] * _RAYS[:, None, :]  # (bins, radii, 2)
+_BAND_MASKS = [(POLAR_RADII >= lo) & (POLAR_RADII < hi) for lo, hi in POLAR_BANDS]
+
+
+def _profile_bins(bearing: np.ndarray, n_azimuth: int) -> np.ndarray:
+    """(k, n_azimuth): the profile bin of each azimuth bearing + 2 pi j / n_azimuth (nearest bin)."""
+    turns = bearing[:, None] / (2 * np.pi) + np.arange(n_azimuth) / n_azimuth
+    return np.rint(turns * PROFILE_BINS).astype(np.intp) % PROFILE_BINS
+
+
+def _base_offsets(points: np.ndarray) -> np.ndarray:
+    """(k, MAP_AZIMUTHS * len(BASE_RADII), 2): the samples round each base, azimuth j counter-clockwise
+    from its line to the cup, every radius of BASE_RADII (the same offsets turned by each bearing)."""
+    distance = np.linalg.norm(points, axis=1, keepdims=True)
+    u = -points / np.where(distance > 0, distance, 1.0)  # towards the cup (+x at the cup itself)
+    u[distance[:, 0] == 0] = (1.0, 0.0)
+    v = np.stack([-u[:, 1], u[:, 0]], axis=1)
+    angle = 2 * np.pi * np.arange(MAP_AZIMUTHS) / MAP_AZIMUTHS
+    along = (np.cos(angle)[:, None] * np.array(BASE_RADII)).ravel()
+    across = (np.sin(angle)[:, None] * np.array(BASE_RADII)).ravel()
+    return u[:, None] * along[None, :, None] + v[:, None] * across[None, :, None]
+
+
+@functools.lru_cache(maxsize=4)
+def _point_geometry(key: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """What the map reads at each base position, the same in every scene: the clearance bins, the polar
+    bins, and the base's sample positions (k, A * radii, 2); keyed by the points' bytes (one grid)."""
+    points = np.frombuffer(key, dtype=np.float64).reshape(-1, 2)
+    bearing = np.arctan2(points[:, 1], points[:, 0])
+    return (_profile_bins(bearing, MAP_AZIMUTHS), _profile_bins(bearing, POLAR_AZIMUTHS),
+            points[:, None] + _base_offsets(points))
+
+
+def scene_map_features(scene: ErsScene, points: np.ndarray) -> np.ndarray:
+    """The (len(points), len(SCENE_MAP)) map of the clutter (ours, see the module docstring)."""
+    points = np.ascontiguousarray(points, dtype=np.float64)
+    k = len(points)
+    if not scene.obstacles:
+        return np.concatenate([np.full((k, MAP_AZIMUTHS), CLEARANCE_CAP), np.zeros((k, len(SCENE_MAP) - MAP_AZIMUTHS))], 1)
+    clearance_bins, polar_bins, base_samples = _point_geometry(points.tobytes())
+    polygons = np.stack([o.corners() for o in scene.obstacles])
+    clearance = np.minimum(path_half_width_limits(CLEARANCE_LENGTH * _RAYS, np.zeros(2), polygons), CLEARANCE_CAP)
+    raster = height_raster(scene)
+    around_cup = heights_at(raster, _POLAR_SAMPLES)  # (bins, radii)
+    bands = np.stack([around_cup[:, mask].max(axis=1) for mask in _BAND_MASKS], axis=1)  # (bins, bands)
+    window = np.arange(-POLAR_HALF_WINDOW, POLAR_HALF_WINDOW + 1)
+    bands = bands[(np.arange(PROFILE_BINS)[:, None] + window) % PROFILE_BINS].max(axis=1)  # pooled over +-window
+    around_base = heights_at(raster, base_samples)  # (k, A * radii)
+    return np.concatenate([clearance[clearance_bins], bands[polar_bins].reshape(k, -1), around_base], axis=1)
+
+
 def feature_matrix(names: tuple[str, ...], scene: ErsScene, points: np.ndarray,
                    empty_ers: np.ndarray | None = None) -> np.ndarray:
-    """The estimator's input: the five features, plus ERS_empty when ``names`` asks for it."""
+    """The estimator's input: the five features, plus ERS_empty or the scene map when ``names`` asks for it."""
     if tuple(names) not in FEATURE_SETS:
         raise ValueError(f"unknown feature set {names}")
     five = scene_features(scene, points)
+    if SCENE_MAP[0] in names:
+        return np.concatenate([five, scene_map_features(scene, points)], axis=1)
     if EMPTY_ERS not in names:
         return five
     if empty_ers is None or len(empty_ers) != len(points):
