@@ -150,32 +150,37 @@ def _angle(u: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip(cos, -1.0, 1.0))
 
 
-def height_raster(scene: ErsScene) -> np.ndarray:
-    """(n, n) float32, row y, column x: the tallest obstacle standing on each RASTER_CELL (0: free)."""
+def height_raster(polygons: np.ndarray, heights: np.ndarray) -> np.ndarray:
+    """(n, n) float32, row y, column x: the tallest of the footprints (m, 4, 2) of the given heights on
+    each RASTER_CELL (0: free); the lowest are filled first, so the tallest is left on top."""
     import cv2
 
     n = int(round(2 * RASTER_HALF / RASTER_CELL))
     raster = np.zeros((n, n), np.float32)
     shift = 4  # vertices to 1/16 of a cell
-    for o in sorted(scene.obstacles, key=lambda o: o.sz):  # the lowest first, so the tallest is left on top
-        cells = (o.corners() + RASTER_HALF) / RASTER_CELL - 0.5  # OpenCV's pixel (i, j) is centred on (i, j)
-        corners = np.rint(cells * (1 << shift)).astype(np.int32)
-        cv2.fillConvexPoly(raster, corners, float(o.sz), lineType=cv2.LINE_8, shift=shift)
+    cells = (polygons + RASTER_HALF) / RASTER_CELL - 0.5  # OpenCV's pixel (i, j) is centred on (i, j)
+    vertices = np.rint(cells * (1 << shift)).astype(np.int32)
+    for i in np.argsort(heights, kind="stable"):
+        cv2.fillConvexPoly(raster, vertices[i], float(heights[i]), lineType=cv2.LINE_8, shift=shift)
     return raster
 
 
-def heights_at(raster: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """The raster's height under each point (..., 2); 0 off the raster."""
-    n = raster.shape[0]
-    ij = ((xy + RASTER_HALF) / RASTER_CELL).astype(np.intp)  # truncation = floor on the raster (xy > -RASTER_HALF)
-    ix, iy = ij[..., 0], ij[..., 1]
-    on = (ix >= 0) & (ix < n) & (iy >= 0) & (iy < n) & (xy[..., 0] > -RASTER_HALF) & (xy[..., 1] > -RASTER_HALF)
-    return np.where(on, raster.ravel()[np.where(on, iy * n + ix, 0)], 0.0)
+def raster_index(xy: np.ndarray) -> np.ndarray:
+    """Each point's (..., 2) cell in the flattened raster, -1 off the raster."""
+    n = int(round(2 * RASTER_HALF / RASTER_CELL))
+    ij = np.floor((xy + RASTER_HALF) / RASTER_CELL).astype(np.intp)
+    on = ((ij >= 0) & (ij < n)).all(axis=-1)
+    return np.where(on, ij[..., 1] * n + ij[..., 0], -1)
+
+
+def heights_at(raster: np.ndarray, index: np.ndarray) -> np.ndarray:
+    """The raster's height at each :func:`raster_index` (0 off the raster)."""
+    return np.where(index >= 0, raster.ravel()[np.maximum(index, 0)], 0.0)
 
 
 _RAYS = np.stack([np.cos(2 * np.pi * np.arange(PROFILE_BINS) / PROFILE_BINS),
                   np.sin(2 * np.pi * np.arange(PROFILE_BINS) / PROFILE_BINS)], axis=1)  # (bins, 2) unit azimuths
-_POLAR_SAMPLES = POLAR_RADII[None, :, None] * _RAYS[:, None, :]  # (bins, radii, 2)
+_POLAR_CELLS = raster_index(POLAR_RADII[None, :, None] * _RAYS[:, None, :])  # (bins, radii) round the cup
 _BAND_MASKS = [(POLAR_RADII >= lo) & (POLAR_RADII < hi) for lo, hi in POLAR_BANDS]
 
 
@@ -201,11 +206,11 @@ def _base_offsets(points: np.ndarray) -> np.ndarray:
 @functools.lru_cache(maxsize=4)
 def _point_geometry(key: bytes) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """What the map reads at each base position, the same in every scene: the clearance bins, the polar
-    bins, and the base's sample positions (k, A * radii, 2); keyed by the points' bytes (one grid)."""
+    bins, and the raster cells of the base's samples (k, A * radii); keyed by the points' bytes (one grid)."""
     points = np.frombuffer(key, dtype=np.float64).reshape(-1, 2)
     bearing = np.arctan2(points[:, 1], points[:, 0])
     return (_profile_bins(bearing, MAP_AZIMUTHS), _profile_bins(bearing, POLAR_AZIMUTHS),
-            points[:, None] + _base_offsets(points))
+            raster_index(points[:, None] + _base_offsets(points)))
 
 
 def scene_map_features(scene: ErsScene, points: np.ndarray) -> np.ndarray:
@@ -214,15 +219,15 @@ def scene_map_features(scene: ErsScene, points: np.ndarray) -> np.ndarray:
     k = len(points)
     if not scene.obstacles:
         return np.concatenate([np.full((k, MAP_AZIMUTHS), CLEARANCE_CAP), np.zeros((k, len(SCENE_MAP) - MAP_AZIMUTHS))], 1)
-    clearance_bins, polar_bins, base_samples = _point_geometry(points.tobytes())
+    clearance_bins, polar_bins, base_cells = _point_geometry(points.tobytes())
     polygons = np.stack([o.corners() for o in scene.obstacles])
     clearance = np.minimum(path_half_width_limits(CLEARANCE_LENGTH * _RAYS, np.zeros(2), polygons), CLEARANCE_CAP)
-    raster = height_raster(scene)
-    around_cup = heights_at(raster, _POLAR_SAMPLES)  # (bins, radii)
+    raster = height_raster(polygons, np.array([o.sz for o in scene.obstacles]))
+    around_cup = heights_at(raster, _POLAR_CELLS)  # (bins, radii)
     bands = np.stack([around_cup[:, mask].max(axis=1) for mask in _BAND_MASKS], axis=1)  # (bins, bands)
     window = np.arange(-POLAR_HALF_WINDOW, POLAR_HALF_WINDOW + 1)
     bands = bands[(np.arange(PROFILE_BINS)[:, None] + window) % PROFILE_BINS].max(axis=1)  # pooled over +-window
-    around_base = heights_at(raster, base_samples)  # (k, A * radii)
+    around_base = heights_at(raster, base_cells)  # (k, A * radii)
     return np.concatenate([clearance[clearance_bins], bands[polar_bins].reshape(k, -1), around_base], axis=1)
 
 
