@@ -1,19 +1,19 @@
 # The ease-of-reach estimator against the brute force (seed 001, chapter 3, Table 3.1): brute-force
-# labels for 600 training scenes (seeds 0..) and 27 test scenes (seeds 100000.., 3 per obstacle
+# labels for 900 training scenes (seeds 0..) and 27 test scenes (seeds 100000.., 3 per obstacle
 # count 1-9), bagged regression trees, ARE per obstacle count and the speed-up.
 # The trees read the seed's five features and the scene map (ours: 96 features of where the clutter
 # stands round the cup and the base, in the frame of the base's line to the cup; `ers train
 # --scene-map`). The seed's five alone, on the same labels: ers_table_3_1_seed_features.yaml
 # (give both the same --out to label the scenes once).
-#   lerobot-lang bench table --config configs/eval/ers_table_3_1.yaml --out outputs/ers_ring   # ~40 min on 2 cores
+#   lerobot-lang bench table --config configs/eval/ers_table_3_1.yaml --out outputs/ers_ring   # ~50 min on 2 cores (labels)
 # Goal (issue 16): mean ARE <= 0.04 over 1-9 obstacles (paper 0.046), estimator >= 1000 x faster than the brute force.
 name: ers_table_3_1
 title: "ERS estimator vs brute force (seed 001 Table 3.1), the seed's five features + the scene map"
 ers:
-  train_scenes: 600   # RESULTS.md, issue 16: with the map, 300 -> 600 scenes lowered the ARE by 0.003
+  train_scenes: 900   # RESULTS.md, issue 16: with the map, 300 / 600 / 900 scenes: ARE 0.0425 / 0.0404 / 0.0384 (leaf 5)
   test_scenes: 27
   trees: 25
-  leaf: 5             # the map's 101 features fit finer leaves than the five's 20 (RESULTS.md)
+  leaf: 10            # 0.0388 (leaf 5: 0.0384, 20: 0.0400) with shallower trees than leaf 5's (RESULTS.md)
   workers: 2
   approach_frame: bearing
   scene_map: true

@@ -1,11 +1,12 @@
 # Table 3.1 as the seed builds it: bagged regression trees on the seed's five features (L1, L2, theta,
-# L3, FF) alone, on the same labels as ers_table_3_1.yaml (600 training scenes, the same 27 test
+# L3, FF) alone, on the same labels as ers_table_3_1.yaml (900 training scenes, the same 27 test
 # scenes); 25 trees at leaf 20, the best of the leaf sizes measured for the five (RESULTS.md).
 #   lerobot-lang bench table --config configs/eval/ers_table_3_1_seed_features.yaml --out outputs/ers_ring
+# (each table's evaluation keeps its own table.md under --out; --out/table.md is the last table run there)
 name: ers_table_3_1_seed_features
 title: "ERS estimator vs brute force (seed 001 Table 3.1), the seed's five features"
 ers:
-  train_scenes: 600
+  train_scenes: 900
   test_scenes: 27
   trees: 25
   leaf: 20
