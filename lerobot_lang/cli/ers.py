@@ -27,7 +27,7 @@ EPILOG_TRAIN = """examples:
   lerobot-lang ers train --data outputs/ers/train --out outputs/ers/model.skops
   lerobot-lang ers train --data outputs/ers/train outputs/ers/more --trees 200 --out outputs/ers/model.skops
   lerobot-lang ers train --data outputs/ers/train --with-empty-ers --out outputs/ers/model6.skops
-  lerobot-lang ers train --data outputs/ers/train --scene-map --trees 25 --min-samples-leaf 5 --out outputs/ers/map.skops
+  lerobot-lang ers train --data outputs/ers/train --scene-map --trees 15 --min-samples-leaf 10 --out outputs/ers/map.skops
 
 --scene-map (ours, not the seed's) adds 96 features: where the clutter stands round the cup and the
 base, in the frame of the base's line to the cup (lerobot_lang/ers/features.py); benchmarks/RESULTS.md
