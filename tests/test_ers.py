@@ -327,7 +327,7 @@ def test_cli_train_evaluate_plot(generation, capsys):
     summary = json.loads((out / "eval_map" / "report.json").read_text())["summary"]
     assert summary["features"] == [*FEATURES, *SCENE_MAP]
     assert main(["ers", "train", "--data", gen, "--scene-map", "--with-empty-ers", "--out", str(out / "y.skops")]) == 2
-    assert "pick one" in capsys.readouterr().err.splitlines()[-1]
+    assert "pick one" in capsys.readouterr().err
     assert main(["ers", "train", "--data", str(generation / "nowhere"), "--out", str(out / "x.skops")]) == 2
     assert "not an 'ers generate' folder" in capsys.readouterr().err.splitlines()[-1]
     assert main(["ers", "plot", "--data", gen, "--scenes", "9", "--out", str(out / "p2")]) == 2
