@@ -10,7 +10,7 @@
 name: ers_table_3_1
 title: "ERS estimator vs brute force (seed 001 Table 3.1), the seed's five features + the scene map"
 ers:
-  train_scenes: 900   # RESULTS.md, issue 16: with the map, 300 / 600 / 900 scenes: ARE 0.0425 / 0.0404 / 0.0384 (leaf 5)
+  train_scenes: 900   # RESULTS.md, issue 16: with the map, 600 / 900 scenes: ARE 0.0404 / 0.0384 (leaf 5, 25 trees)
   test_scenes: 27
   trees: 15          # 25 trees of this depth: 2-2.6 ms (out of cache), 15: 0.7 ms at ARE +0.0003 (RESULTS.md)
   leaf: 10            # 25 trees: 0.0388 (leaf 5: 0.0384, 20: 0.0400), shallower trees than leaf 5's (RESULTS.md)

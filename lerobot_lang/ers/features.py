@@ -47,6 +47,7 @@ PROFILE_BINS = 144  # azimuth bins of the profiles round the cup (2.5 deg: every
 POLAR_RADII = np.arange(0.10, 1.201, 0.05)  # m, the samples the polar bands pool
 POLAR_HALF_WINDOW = 4  # bins either side pooled into an azimuth (+-10 deg)
 RASTER_CELL, RASTER_HALF = 0.02, 2.0  # m: the height raster covers [-2, 2]^2 m around the cup
+RASTER_N = int(round(2 * RASTER_HALF / RASTER_CELL))  # cells a side
 SCENE_MAP = (tuple(f"clearance_{j}" for j in range(MAP_AZIMUTHS))
              + tuple(f"polar_{j}_{b}" for j in range(POLAR_AZIMUTHS) for b in range(len(POLAR_BANDS)))
              + tuple(f"base_{j}_{r}" for j in range(MAP_AZIMUTHS) for r in range(len(BASE_RADII))))
@@ -155,8 +156,7 @@ def height_raster(polygons: np.ndarray, heights: np.ndarray) -> np.ndarray:
     each RASTER_CELL (0: free); the lowest are filled first, so the tallest is left on top."""
     import cv2
 
-    n = int(round(2 * RASTER_HALF / RASTER_CELL))
-    raster = np.zeros((n, n), np.float32)
+    raster = np.zeros((RASTER_N, RASTER_N), np.float32)
     shift = 4  # vertices to 1/16 of a cell
     cells = (polygons + RASTER_HALF) / RASTER_CELL - 0.5  # OpenCV's pixel (i, j) is centred on (i, j)
     vertices = np.rint(cells * (1 << shift)).astype(np.int32)
@@ -167,10 +167,9 @@ def height_raster(polygons: np.ndarray, heights: np.ndarray) -> np.ndarray:
 
 def raster_index(xy: np.ndarray) -> np.ndarray:
     """Each point's (..., 2) cell in the flattened raster, -1 off the raster."""
-    n = int(round(2 * RASTER_HALF / RASTER_CELL))
     ij = np.floor((xy + RASTER_HALF) / RASTER_CELL).astype(np.intp)
-    on = ((ij >= 0) & (ij < n)).all(axis=-1)
-    return np.where(on, ij[..., 1] * n + ij[..., 0], -1)
+    on = ((ij >= 0) & (ij < RASTER_N)).all(axis=-1)
+    return np.where(on, ij[..., 1] * RASTER_N + ij[..., 0], -1)
 
 
 def heights_at(raster: np.ndarray, index: np.ndarray) -> np.ndarray:
