@@ -10,7 +10,9 @@
 # Knobs: DEMOS (10), MINUTES (10 per type), SIDE (64: camera side), ARMS (default: all nine),
 # EXTRA (more lerobot-train flags for every arm, e.g. EXTRA="--policy.optimizer_lr=0.001"),
 # STORAGE (png: lossless frames, the default, as the env renders them; video: lerobot's AV1 videos),
-# NOISE (0: clean demos; SIGMA: DART demos of the same kind, build sim --expert-noise SIGMA).
+# NOISE (0: clean demos; SIGMA: DART demos of the same kind, build sim --expert-noise SIGMA),
+# DECAY_STEPS (per arm, "arm=N ...": --policy.scheduler_decay_steps=N for that arm, the VAE-GAN family's
+# cosine learning-rate decay over the N steps its box is expected to hold; e.g. DECAY_STEPS="tfa=4000").
 # One process at a time (OMP_NUM_THREADS=1). Writes $OUT/results.md and $OUT/results.json.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -29,14 +31,21 @@ SEEDS=$($BIN/python -c "import sys; from lerobot_lang.sidecar import read_episod
 print('[' + ','.join(str(e['info']['expert_seed']) for e in read_episode_entries(sys.argv[1])) + ']')" "$DATA")
 echo "training scenes (expert seeds): $SEEDS" | tee "$OUT/logs/seeds.txt"
 
+decay_flag() {  # arm -> its --policy.scheduler_decay_steps flag from DECAY_STEPS, or nothing
+  local pair
+  for pair in ${DECAY_STEPS:-}; do [[ ${pair%%=*} == "$1" ]] && echo "--policy.scheduler_decay_steps=${pair#*=}"; done
+  return 0
+}
+
 train() {  # arm, dataset, lerobot-train flags...
   local arm=$1 data=$2; shift 2
   [[ -f $OUT/train/$arm/checkpoints/last/pretrained_model/config.json ]] && return 0
   rm -rf "$OUT/train/$arm"
+  local decay; decay=$(decay_flag "$arm")
   # time-boxed: lerobot-train saves every 100 steps and is stopped after MINUTES; the last save is scored
   timeout $((MINUTES * 60)) $BIN/lerobot-train "$@" --dataset.repo_id="local/$(basename "$data")" --dataset.root="$data" \
     --dataset.video_backend=frame_cache --steps=1000000 --save_freq=100 --log_freq=50 --env_eval_freq=0 --seed=1000 \
-    ${EXTRA:-} --output_dir="$OUT/train/$arm" > "$OUT/logs/train_$arm.log" 2>&1 || true
+    ${EXTRA:-} $decay --output_dir="$OUT/train/$arm" > "$OUT/logs/train_$arm.log" 2>&1 || true
 }
 
 for arm in $ARMS; do

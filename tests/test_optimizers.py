@@ -55,3 +55,22 @@ def test_a_fused_step_equals_the_loop():
         results.append([p.detach() for p in params])
     for loop, fused in zip(*results, strict=True):
         torch.testing.assert_close(loop, fused)
+
+
+@pytest.mark.parametrize("config_class", (VaeGanMdnConfig, TFAConfig, AsorIAConfig, AsorEAConfig),
+                         ids=lambda c: c.__name__)
+def test_the_vaegan_familys_cosine_decay_ends_at_its_floor_and_stays(config_class):
+    assert config_class().get_scheduler_preset() is None  # the default: the authors' constant rate
+    config = config_class(optimizer_lr=1e-3, scheduler_decay_steps=10, scheduler_decay_lr=1e-5)
+    optimizer = config.get_optimizer_preset().build([torch.nn.Parameter(torch.zeros(3))])
+    scheduler = config.get_scheduler_preset().build(optimizer, num_training_steps=1_000_000)
+    rates = []
+    for _ in range(15):
+        rates.append(optimizer.param_groups[0]["lr"])
+        optimizer.step()
+        scheduler.step()
+    assert rates[0] == pytest.approx(1e-3)
+    assert all(a > b for a, b in zip(rates[:10], rates[1:11], strict=True))  # falls every step of the decay
+    assert rates[10:] == pytest.approx([1e-5] * 5)  # then flat at the floor
+    with pytest.raises(ValueError, match="scheduler_decay_steps"):
+        config_class(scheduler_decay_steps=-1)

@@ -256,6 +256,38 @@ def test_motor_keypoints_give_the_motor_where_things_are_and_train_through_its_l
         make_policy(policy_type, motor_keypoints=-1)
 
 
+@pytest.mark.parametrize("policy_type", ["tfa", "asor_ia"])
+def test_film_keypoints_follow_the_task_and_task_blind_ones_do_not(policy_type):
+    """The task's constant maps cancel in the soft arg-max: without FiLM the keypoints of one frame are
+    the same whatever the task; with ``motor_keypoints_film`` (identity at the start) they come to
+    depend on it, and the motor's NLL trains the FiLM weights."""
+    frames = torch.rand(2, 3, 32, 32, generator=torch.Generator().manual_seed(0))[:1].expand(2, -1, -1, -1)
+    tasks = task_one_hot(torch.tensor([1, 5]))
+    for film in (False, True):
+        policy = make_policy(policy_type, motor_keypoints=3, motor_keypoints_film=film)
+        policy.eval()
+        if film:
+            with torch.no_grad():
+                start = policy.encode(frames, tasks)[2]
+                assert torch.allclose(start[0], start[1], atol=1e-6)  # identity at the start
+                policy.encoder.keypoint_film.weight.normal_(0.0, 1.0)
+        with torch.no_grad():
+            keypoints = policy.encode(frames, tasks)[2]
+        assert torch.allclose(keypoints[0], keypoints[1], atol=1e-5) is not film
+    policy.train()
+    policy.zero_grad()
+    policy._motor_loss(*_motor_loss_inputs(policy)).backward()
+    assert policy.encoder.keypoint_film.weight.grad.abs().sum() > 0
+    with pytest.raises(ValueError, match="motor_keypoints_film"):
+        make_policy(policy_type, motor_keypoints_film=True)  # no keypoints to scale
+
+
+@pytest.mark.parametrize("policy_type", ["vaegan_mdn", "asor_ea"])  # ASOR-EA's E sees the attended frame alone
+def test_film_keypoints_need_a_task_conditioned_encoder(policy_type):
+    with pytest.raises(ValueError, match="task-conditioned encoder"):
+        make_policy(policy_type, motor_keypoints=3, motor_keypoints_film=True)
+
+
 def _motor_loss_inputs(policy):
     """(motor latents, task one-hot, batch, steps) of ``training_batch()``: the motor loss alone."""
     batch = training_batch()

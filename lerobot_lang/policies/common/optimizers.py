@@ -7,14 +7,20 @@ which on the CPU is a Python loop over the parameter tensors: 6-14 ms a step for
 of ours returns these presets from ``get_optimizer_preset``, with ``fused`` from the policy's
 ``optimizer_fused`` field: false by default (the loop, bit for bit what lerobot's presets do and what
 every figure in RESULTS.md before 2026-12-23 20:00 trained with), ``--policy.optimizer_fused=true``
-for the kernel.
+for the kernel. ``cosine_decay_preset``: the learning-rate schedule a policy may return from
+``get_scheduler_preset`` (lerobot's own cosine decay; the VAE-GAN family's ``scheduler_decay_steps``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lerobot.optim import AdamConfig, AdamWConfig, OptimizerConfig
+from lerobot.optim import (
+    AdamConfig,
+    AdamWConfig,
+    CosineDecayWithWarmupSchedulerConfig,
+    OptimizerConfig,
+)
 
 
 @OptimizerConfig.register_subclass("fused_adam")
@@ -33,3 +39,16 @@ class FusedAdamWConfig(AdamWConfig):
 
     fused: bool = True
     """Use torch's fused AdamW kernel (CPU, CUDA, MPS); false: torch's per-tensor loop."""
+
+
+def cosine_decay_preset(lr: float, decay_steps: int, decay_lr: float) -> CosineDecayWithWarmupSchedulerConfig | None:
+    """lerobot's ``cosine_decay_with_warmup`` without warm-up, from ``lr`` to ``decay_lr`` over
+    ``decay_steps`` steps and flat after; None (a constant rate) when ``decay_steps`` is 0.
+
+    lerobot squeezes the decay into ``--steps`` when that is shorter, so a run stopped by ``--steps``
+    ends at ``decay_lr`` either way; a time-boxed run should name the steps its box holds.
+    """
+    if decay_steps <= 0:
+        return None
+    return CosineDecayWithWarmupSchedulerConfig(num_warmup_steps=0, num_decay_steps=decay_steps, peak_lr=lr,
+                                                decay_lr=decay_lr)

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
+from lerobot.optim import CosineDecayWithWarmupSchedulerConfig
 from lerobot.utils.constants import ACTION, OBS_STATE
 
 from lerobot_lang.policies.common.constants import OBS_OBJECTS, objects_shape_problem
@@ -21,7 +22,7 @@ from lerobot_lang.policies.common.features import (
     pick_camera,
     resolve_shared_range,
 )
-from lerobot_lang.policies.common.optimizers import FusedAdamConfig
+from lerobot_lang.policies.common.optimizers import FusedAdamConfig, cosine_decay_preset
 from lerobot_lang.policies.common.processor_minmax import minmax_normalization_mapping
 
 from .task_codes import N_CLASSES, N_COLOURS, N_SHAPES
@@ -105,6 +106,11 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     fully connected head learns the training scenes' layouts (RESULTS.md, issues 15 and 16: TFA's latent
     places the target to 5.5 px in its 350 training scenes, 13.4 px in unseen ones); coordinates of a
     soft arg-max do not depend on the layout. 0: the authors' motor input [z ; task (; state)]."""
+    motor_keypoints_film: bool = False
+    """With ``motor_keypoints`` in a task-conditioned encoder (TFA, the ASOR types; ours): the task scales
+    each channel the keypoints read (FiLM, ``ConvEncoder``), so a keypoint's map depends on the instructed
+    object. False: task-blind keypoints, what the 2026-12-24 keypoint rows trained (the task's spatially
+    constant maps shift every cell's logit alike and cancel in the soft arg-max)."""
     motor_uses_state: bool = True
     """Feed ``observation.state`` to the motor network besides [z ; task]. The AL5D had no
     proprioception; our sim gives the joints, so we use them (set False for the authors' input)."""
@@ -167,6 +173,13 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
     false (default): torch's per-tensor loop, as lerobot's presets; D's Adam follows it."""
     discriminator_lr: float = 1e-4
     """Learning rate of the discriminator's private Adam (stepped inside ``forward``)."""
+    scheduler_decay_steps: int = 0
+    """0 (default, the authors'): a constant learning rate. N > 0 (ours): lerobot's cosine decay of the
+    G/E/motor learning rate from ``optimizer_lr`` to ``scheduler_decay_lr`` over the first N steps,
+    then flat (``common.optimizers.cosine_decay_preset``); D's rate stays constant. A lever for
+    time-boxed runs: a constant 1e-3 leaves Adam's noise in the replayed commands (RESULTS.md, issue 15)."""
+    scheduler_decay_lr: float = 1e-5
+    """The learning rate the cosine decay ends at (``scheduler_decay_steps`` > 0)."""
 
     def __post_init__(self):
         super().__post_init__()
@@ -180,6 +193,9 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
             raise ValueError(f"motor_keypoints must be 0 (off) or a number of keypoints, got {self.motor_keypoints}")
         check_inference_memory(self.inference_memory)
         self.check_action_chunks()
+        if self.scheduler_decay_steps < 0 or self.scheduler_decay_lr < 0:
+            raise ValueError(f"scheduler_decay_steps and scheduler_decay_lr must be >= 0, got "
+                             f"{self.scheduler_decay_steps} and {self.scheduler_decay_lr}")
         if self.sequence_length < 1 or self.memory_reset_every < 1:
             raise ValueError("sequence_length and memory_reset_every must be >= 1")
         if self.visual_loss_frames is not None and not 1 <= self.visual_loss_frames <= self.sequence_length:
@@ -200,8 +216,8 @@ class VaeGanMdnBaseConfig(ActionChunkFields, ResidualActionFields, PreTrainedCon
         return FusedAdamConfig(lr=self.optimizer_lr, betas=self.optimizer_betas, weight_decay=self.optimizer_weight_decay,
                           grad_clip_norm=self.optimizer_grad_clip_norm, fused=self.optimizer_fused)
 
-    def get_scheduler_preset(self) -> None:
-        return None
+    def get_scheduler_preset(self) -> CosineDecayWithWarmupSchedulerConfig | None:
+        return cosine_decay_preset(self.optimizer_lr, self.scheduler_decay_steps, self.scheduler_decay_lr)
 
     def set_dataset_feature_metadata(self, features: dict) -> None:
         """lerobot's ``make_policy`` hook (the dataset's features, with their names): decides the shared range."""

@@ -133,8 +133,12 @@ class VaeGanMdnFramework(PreTrainedPolicy):
         self.vocabulary = TaskVocabulary(config.task_vocabulary) if config.task_code == "task_index" else None
         shape, widths, dz = config.image_shape, config.widths, config.latent_dim
         task_dim = config.task_dim
+        if config.motor_keypoints_film and not (config.motor_keypoints and self.encoder_uses_task):
+            raise ValueError(f"motor_keypoints_film needs motor_keypoints > 0 and a task-conditioned encoder; "
+                             f"{self.name} has motor_keypoints={config.motor_keypoints} and "
+                             f"{'a' if self.encoder_uses_task else 'no'} task input to its encoder")
         self.encoder = ConvEncoder(shape, widths, dz, task_dim if self.encoder_uses_task else 0, config.task_channels,
-                                   config.motor_keypoints)
+                                   config.motor_keypoints, config.motor_keypoints_film)
         self.generator = Generator(shape, widths, dz, self.n_generated_images)
         self.discriminator = Discriminator(shape, widths, *config.label_sizes)
         motor_inputs = dz + 2 * config.motor_keypoints + task_dim + (config.state_dim if config.motor_uses_state else 0)

@@ -9,7 +9,9 @@ by ``widths`` (their density-8 tower is 128-256-512-1024 at 128x128; see the con
   middle of the CNN layers", Fig. 5.2; Pay-Attention's Encoder_text_tower). With ``keypoints`` K
   (ours, not the authors'), also the expected (x, y) of K learned maps over those H/4 x W/4 features
   (lerobot's ``SpatialSoftmax``), which the motor network reads beside z: where things are, in
-  coordinates that do not depend on the scene's layout (RESULTS.md, issues 15 and 16).
+  coordinates that do not depend on the scene's layout (RESULTS.md, issues 15 and 16); with
+  ``keypoints_film`` the task scales the features they read (FiLM), so a keypoint can follow the
+  instructed object.
 * :class:`Generator` G: z -> H/16 x W/16 map -> four 4x4 stride-2 deconvs -> ``n_images`` RGB images
   in [0, 1] (TFA and ASOR-EA generate [frame ; masked frame], the code's 6-channel output).
 * :class:`Discriminator` D: four 4x4 stride-2 convs; its last conv features ``f_D`` (feature matching,
@@ -45,7 +47,7 @@ class ConvEncoder(nn.Module):
     """E(x[, task]) -> (mu_z, log_sigma_z, keypoints), eq 4.1 / 5.7; keypoints (N, 2K), empty when K = 0."""
 
     def __init__(self, image_shape: tuple[int, int, int], widths: tuple[int, ...], latent_dim: int,
-                 task_dim: int = 0, task_channels: int = 8, keypoints: int = 0):
+                 task_dim: int = 0, task_channels: int = 8, keypoints: int = 0, keypoints_film: bool = False):
         super().__init__()
         channels, height, width = image_shape
         w1, w2, w3, w4 = widths
@@ -57,15 +59,33 @@ class ConvEncoder(nn.Module):
         self.mu = nn.Linear(flat, latent_dim)
         self.log_sigma = nn.Linear(flat, latent_dim)
         self.keypoints = SpatialSoftmax((middle, height // 4, width // 4), num_kp=keypoints) if keypoints else None
+        # FiLM: the task scales each of the stem's channels the keypoints read, so that their 1x1 conv's
+        # weights depend on the task; the task's constant maps alone shift every cell's logit alike and
+        # cancel in the soft arg-max. Starts at the identity (zero weights and bias).
+        self.keypoint_film = nn.Linear(task_dim, w2) if keypoints and keypoints_film and task_dim else None
+        if self.keypoint_film is not None:
+            nn.init.zeros_(self.keypoint_film.weight)
+            nn.init.zeros_(self.keypoint_film.bias)
 
     def forward(self, image: torch.Tensor, task: torch.Tensor | None = None) -> tuple[torch.Tensor, ...]:
-        features = self.stem(image)
+        stem = features = self.stem(image)
         if self.task_maps is not None:
             maps = self.task_maps(task)[:, :, None, None].expand(-1, -1, *features.shape[-2:])
             features = torch.cat([features, maps], dim=1)
         flat = self.body(features).flatten(1)
-        keypoints = features.new_zeros(features.shape[0], 0) if self.keypoints is None else self.keypoints(features).flatten(1)
-        return self.mu(flat), torch.tanh(self.log_sigma(flat)), keypoints  # tanh-bounded log sigma, as the code
+        return self.heads(flat) + (self._keypoints(stem, features, task),)
+
+    def heads(self, flat: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        return self.mu(flat), torch.tanh(self.log_sigma(flat))  # tanh-bounded log sigma, as the code
+
+    def _keypoints(self, stem: torch.Tensor, features: torch.Tensor, task: torch.Tensor | None) -> torch.Tensor:
+        """(N, 2K) soft arg-max coordinates over the middle features; (N, 0) without keypoints."""
+        if self.keypoints is None:
+            return features.new_zeros(features.shape[0], 0)
+        if self.keypoint_film is not None:
+            scaled = stem * (1.0 + self.keypoint_film(task))[:, :, None, None]
+            features = torch.cat([scaled, features[:, stem.shape[1]:]], dim=1)
+        return self.keypoints(features).flatten(1)
 
 
 class Generator(nn.Module):
