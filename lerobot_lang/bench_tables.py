@@ -17,7 +17,8 @@ Each row is scored with :func:`lerobot_lang.bench.bench_lp` on the same seeded s
 100,000 on), and every rate carries its 95 % Wilson interval (``recovered`` counts only the episodes
 a disturbance hit, and the table says how many). Every step is resumable: a dataset, checkpoint or
 scored row already in ``--out`` is kept. ``ers:`` instead of ``policies`` reproduces the ERS table
-(seed 001 Table 3.1) through ``lerobot-lang ers generate / train / evaluate``.
+(seed 001 Table 3.1) through ``lerobot-lang ers generate / train / evaluate`` (``retime_brute_force``:
+the test scenes whose brute force ``ers evaluate`` re-runs, for a speed-up timed in one run).
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ BUILD_FLAGS = {"task": "--task", "episodes": "--episodes", "seed": "--seed", "ca
                "image_storage": "--image-storage", "expert_noise": "--expert-noise", "protocol": "--protocol",
                "workers": "--workers"}
 ERS_FIELDS = {"train_scenes": 90, "test_scenes": 27, "trees": 200, "leaf": 20, "workers": 2, "approach_frame": "bearing",
-              "scene_map": False}
+              "scene_map": False, "retime_brute_force": 9}
 SAVE_EVERY = 200  # saves of a minutes-budget run: the last one is at most this many steps before the timeout
 
 
@@ -605,7 +606,8 @@ def run_ers_table(spec: TableSpec, out: Path) -> dict:
               str(e["trees"]), "--out", str(model), *(["--scene-map"] if e["scene_map"] else [])],
              out / "logs" / "train.log", "ers train")
     evaluation = out / f"eval_{model.stem}"
-    _run([*ers, "evaluate", "--data", str(out / "test"), "--model", str(model), "--out", str(evaluation)],
+    _run([*ers, "evaluate", "--data", str(out / "test"), "--model", str(model), "--out", str(evaluation),
+          "--cache", str(cache), "--retime-brute-force", str(e["retime_brute_force"])],
          out / "logs" / "evaluate.log", "ers evaluate")
     report = {"table": spec.name, "title": spec.title, "config": str(spec.source), "ers": e, "paper": spec.paper,
               "evaluation": json.loads((evaluation / "report.json").read_text())}

@@ -325,7 +325,19 @@ def test_cli_train_evaluate_plot(generation, capsys):
     assert main(["ers", "train", "--data", gen, "--trees", "10", "--scene-map", "--out", str(out / "map.skops")]) == 0
     assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "map.skops"), "--out", str(out / "eval_map")]) == 0
     summary = json.loads((out / "eval_map" / "report.json").read_text())["summary"]
-    assert summary["features"] == [*FEATURES, *SCENE_MAP]
+    assert summary["features"] == [*FEATURES, *SCENE_MAP] and summary["same_run_scenes"] == 0
+    assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "map.skops"), "--cache", cache,
+                 "--retime-brute-force", "2", "--out", str(out / "eval_retimed")]) == 0
+    report = json.loads((out / "eval_retimed" / "report.json").read_text())
+    retimed = [row["index"] for row in report["scenes"] if row["brute_force_now_s"] is not None]
+    assert retimed == [0, 2] and report["summary"]["same_run_scenes"] == 2  # the first and the last
+    assert report["summary"]["same_run_speedup"] == pytest.approx(
+        np.mean([r["brute_force_now_s"] for r in report["scenes"] if r["index"] in retimed])
+        / np.mean([r["estimate_s"] for r in report["scenes"] if r["index"] in retimed]))
+    assert "timed in this run on the same 2 scenes" in (out / "eval_retimed" / "table.md").read_text()
+    assert main(["ers", "evaluate", "--data", gen, "--model", str(out / "map.skops"), "--retime-brute-force", "1",
+                 "--cache", str(generation / "no_cache"), "--out", str(out / "eval8")]) == 2
+    assert "--retime-brute-force" in capsys.readouterr().err
     assert main(["ers", "train", "--data", gen, "--scene-map", "--with-empty-ers", "--out", str(out / "y.skops")]) == 2
     assert "pick one" in capsys.readouterr().err
     assert main(["ers", "train", "--data", str(generation / "nowhere"), "--out", str(out / "x.skops")]) == 2

@@ -16,5 +16,6 @@ ers:
   leaf: 10            # 25 trees: 0.0388 (leaf 5: 0.0384, 20: 0.0400), shallower trees than leaf 5's (RESULTS.md)
   workers: 2
   approach_frame: bearing
+  retime_brute_force: 9   # the speed-up of one run: the brute force re-run on 9 test scenes after the estimator
   scene_map: true
 paper: {ARE by obstacles 1-9: [0.0276, 0.0343, 0.0395, 0.0435, 0.0471, 0.0507, 0.0544, 0.0571, 0.0602], mean: 0.0458}

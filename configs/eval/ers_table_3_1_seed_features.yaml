@@ -12,4 +12,5 @@ ers:
   leaf: 20
   workers: 2
   approach_frame: bearing
+  retime_brute_force: 9   # the speed-up of one run: the brute force re-run on 9 test scenes after the estimator
 paper: {ARE by obstacles 1-9: [0.0276, 0.0343, 0.0395, 0.0435, 0.0471, 0.0507, 0.0544, 0.0571, 0.0602], mean: 0.0458}

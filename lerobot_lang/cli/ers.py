@@ -35,6 +35,8 @@ gives its ARE beside the seed's five on the same scenes."""
 
 EPILOG_EVALUATE = """examples:
   lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval
+  lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval \
+      --cache outputs/ers/cache --retime-brute-force 9     # the speed-up with both timed in this run
 
 Writes <out>/report.json (per scene and per obstacle count) and <out>/table.md (Table 3.1's shape)."""
 
@@ -101,7 +103,11 @@ def add_parser(subparsers: argparse._SubParsersAction) -> None:
     ev.add_argument("--out", type=Path, required=True, help="output folder")
     ev.add_argument("--zero-below", type=float, default=0.5,
                     help="report ERS_est below this many ERS steps (1 / max CDGT) as 0; 0 = raw (default 0.5)")
-    ev.add_argument("--cache", type=Path, default=DEFAULT_CACHE, help="empty-scene table cache (models with ERS_empty)")
+    ev.add_argument("--cache", type=Path, default=DEFAULT_CACHE,
+                    help="empty-scene table cache (models with ERS_empty, and --retime-brute-force)")
+    ev.add_argument("--retime-brute-force", type=int, default=0, metavar="N",
+                    help="after the estimator, re-run the brute force on N test scenes spread over the folder, in "
+                         "this process, and report the speed-up of one run beside the labels' own times (default 0)")
     ev.set_defaults(run=run_evaluate)
 
     plot = commands.add_parser("plot", help="heat maps of brute-force vs estimated ERS (PNG, optional .rrd)",
@@ -164,6 +170,16 @@ def _empty_ers(config, cache: Path, names: tuple[str, ...]):
     if empty is None:
         raise InputError(f"--cache {cache} holds no empty-scene table empty_{config.key()}.npz (needed by ERS_empty)")
     return empty
+
+
+def _cached_table(config, cache: Path):
+    from lerobot_lang.ers.dataset import grasp_table
+
+    path = Path(cache) / f"empty_{config.key()}.npz"
+    if not path.is_file():
+        raise InputError(f"--cache {cache} holds no empty-scene table {path.name} (needed by --retime-brute-force; "
+                         "'ers generate' with the same --cache writes it)")
+    return grasp_table(config, cache)
 
 
 def _features_and_labels(folders: list[Path], names: tuple[str, ...], cache: Path):
@@ -232,7 +248,11 @@ def run_evaluate(args) -> int:
         raise InputError(error) from error
     estimator.zero_below_steps = args.zero_below
     config, _ = load_generation_config(args.data)
-    report = evaluate_folder(args.data, estimator, _empty_ers(config, args.cache, estimator.feature_names))
+    if args.retime_brute_force < 0:
+        raise InputError(f"--retime-brute-force must be >= 0, got {args.retime_brute_force}")
+    empty_table = _cached_table(config, args.cache) if args.retime_brute_force else None
+    report = evaluate_folder(args.data, estimator, _empty_ers(config, args.cache, estimator.feature_names),
+                             empty_table, args.retime_brute_force)
     write_report(args.out, report)
     print(report["markdown"])
     print(f"-> {args.out}/report.json, {args.out}/table.md")

@@ -113,7 +113,7 @@ def generate(out: Path, n_scenes: int, seed: int, config: ErsConfig, cache: Path
 
     out = Path(out)
     check_generation(out, config, seed)
-    _preload_simulators()
+    preload_simulators()
     cache_path = Path(cache) / f"empty_{config.key()}.npz"
     if not cache_path.is_file():
         n_points = config.grid_n**2
@@ -137,7 +137,7 @@ def generate(out: Path, n_scenes: int, seed: int, config: ErsConfig, cache: Path
     return todo
 
 
-def _preload_simulators() -> None:
+def preload_simulators() -> None:
     """Import mujoco, ompl and the arm's module (which imports lerobot) before forking workers,
     so that no scene's measured brute-force time includes them."""
     import mujoco  # noqa: F401
