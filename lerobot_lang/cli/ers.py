@@ -35,10 +35,11 @@ gives its ARE beside the seed's five on the same scenes."""
 
 EPILOG_EVALUATE = """examples:
   lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval
-  lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval \
-      --cache outputs/ers/cache --retime-brute-force 9     # the speed-up with both timed in this run
+  lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval2 --cache outputs/ers/cache --retime-brute-force 9
 
-Writes <out>/report.json (per scene and per obstacle count) and <out>/table.md (Table 3.1's shape)."""
+Writes <out>/report.json (per scene and per obstacle count) and <out>/table.md (Table 3.1's shape).
+The speed-up divides the brute-force seconds each label stored when it was made by the estimator's
+seconds now; --retime-brute-force N adds one with both timed in this run, on N scenes."""
 
 EPILOG_PLOT = """examples:
   lerobot-lang ers plot --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/plots
