@@ -1,14 +1,17 @@
-"""The ERS estimator against the brute force, both timed in this one process (issue 16: ≥ 1000 ×).
+"""The ERS estimator against the brute force, both timed in this one process (issue 16: >= 1000 x).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ers_speed.py --data outputs/ers_ring/test \
-        --model outputs/ers_ring/model_trees50_leaf20.skops --cache outputs/ers_ring/cache --brute 9
+        --model outputs/ers_ring/model_scenes900_trees15_leaf10_map.skops --cache outputs/ers_ring/cache --brute 9
 
 ``ers evaluate`` divides the brute-force seconds stored with each label (timed when the label was
-made, under whatever shared the cores then) by the estimator's seconds timed now. Here both run in
-the same process, one after the other, on the same core: the estimator (features, then the trees;
-each part best of ``--repeats``) on every scene of ``--data``, and the brute force (``scene_cdgt``
-with the cached empty-scene table) on ``--brute`` of them, spread over the obstacle counts. Prints
-each part's mean per scene and the ratio of the means.
+made, under whatever shared the cores then) by the estimator's seconds timed now (``ers evaluate
+--retime-brute-force N`` re-times N of them in its own run). Here both run in the same process, one
+after the other, on the same core: the estimator on every scene of ``--data`` as ``ers evaluate``
+times it (features and trees in one call, best of ``--repeats``), and the brute force (``scene_cdgt``
+with the cached empty-scene table) on ``--brute`` of them, spread over the obstacle counts. The ratio
+uses the one-call time. The two parts timed apart (each best of ``--repeats`` on the same input) are
+printed too: they add up to less, because a part repeated on the same input finds the trees' nodes it
+walks in the cache, which a new scene's call does not (RESULTS.md, issue 16, 2026-12-24 evening).
 """
 
 from __future__ import annotations
@@ -23,6 +26,7 @@ from lerobot_lang.ers.cdgt import GraspTable, scene_cdgt
 from lerobot_lang.ers.dataset import load_generation_config, load_labels
 from lerobot_lang.ers.estimator import ErsEstimator
 from lerobot_lang.ers.features import feature_matrix
+from lerobot_lang.ers.report import estimate_scene
 from lerobot_lang.ers.scene import grid_points
 
 
@@ -49,18 +53,20 @@ def main() -> None:
     estimator = ErsEstimator.load(args.model)
     points = grid_points(config.grid_n, config.grid_half)
     labels = load_labels(args.data)
-    features_s, trees_s = [], []
+    inner = points if estimator.reachable is None else points[estimator.reachable]  # what estimate() reads
+    features_s, trees_s, one_call_s = [], [], []
     for label in labels:
-        x = feature_matrix(estimator.feature_names, label.scene, points)
-        features_s.append(best_seconds(lambda s=label.scene: feature_matrix(estimator.feature_names, s, points),
+        one_call_s.append(estimate_scene(estimator, label.scene, points, repeats=args.repeats)[1])
+        x = feature_matrix(estimator.feature_names, label.scene, inner)
+        features_s.append(best_seconds(lambda s=label.scene: feature_matrix(estimator.feature_names, s, inner),
                                        args.repeats))
         trees_s.append(best_seconds(lambda x=x: estimator.predict(x), args.repeats))
     chosen = [labels[i] for i in np.linspace(0, len(labels) - 1, min(args.brute, len(labels))).round().astype(int)]
     brute_s = [scene_cdgt(label.scene, table).seconds for label in chosen]
-    estimate = np.mean(features_s) + np.mean(trees_s)
-    print(f"{len(labels)} scenes: features {1e3 * np.mean(features_s):.2f} ms + trees {1e3 * np.mean(trees_s):.2f} ms "
-          f"= {1e3 * estimate:.2f} ms a scene; brute force {np.mean(brute_s):.2f} s a scene "
-          f"({len(chosen)} scenes, obstacles {[c.n_obstacles for c in chosen]}); "
+    estimate = np.mean(one_call_s)
+    print(f"{len(labels)} scenes: estimator {1e3 * estimate:.2f} ms a scene in one call (timed apart: features "
+          f"{1e3 * np.mean(features_s):.2f} ms + trees {1e3 * np.mean(trees_s):.2f} ms); brute force "
+          f"{np.mean(brute_s):.2f} s a scene ({len(chosen)} scenes, obstacles {[c.n_obstacles for c in chosen]}); "
           f"ratio {np.mean(brute_s) / estimate:.0f} x")
 
 

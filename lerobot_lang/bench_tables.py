@@ -600,7 +600,7 @@ def run_ers_table(spec: TableSpec, out: Path) -> dict:
               "--workers", str(e["workers"]), "--approach-frame", str(e["approach_frame"]), "--cache", str(cache)],
              out / "logs" / f"generate_{split}.log", f"ers generate ({split})")
     features = "_map" if e["scene_map"] else ""
-    model = out / f"model_scenes{e['train_scenes']}_trees{e['trees']}_leaf{e['leaf']}{features}.skops"  # a changed forest, training set or feature set is a new model
+    model = out / f"model_scenes{e['train_scenes']}_trees{e['trees']}_leaf{e['leaf']}{features}_ring.skops"  # a changed forest, training set or feature set is a new model
     if not model.is_file():
         _run([*ers, "train", "--data", str(out / "train"), "--min-samples-leaf", str(e["leaf"]), "--trees",
               str(e["trees"]), "--out", str(model), *(["--scene-map"] if e["scene_map"] else [])],

@@ -268,6 +268,33 @@ def test_estimator_round_trip_through_skops(tmp_path):
         ErsEstimator.load(tmp_path / "junk.skops")
 
 
+def test_the_ring_estimator_reads_only_the_reachable_points_and_reports_0_elsewhere(tmp_path):
+    """``fit_ring``: trees trained on the points where some scene's ERS > 0; ``estimate`` computes features at
+    those alone (0 elsewhere, where no grasp exists in any scene) and survives the skops round trip."""
+    from lerobot_lang.ers.estimator import ErsEstimator
+    from lerobot_lang.ers.features import feature_matrix
+    from lerobot_lang.ers.scene import grid_points, sample_scene
+
+    points = grid_points(6, 0.5)
+    scenes = [sample_scene(seed, n_obstacles=1 + seed % 3) for seed in range(8)]
+    x = np.vstack([feature_matrix(FEATURES, scene, points) for scene in scenes])
+    reach = np.linalg.norm(points, axis=1)
+    ring = (reach > 0.2) & (reach < 0.45)  # the points some grasp could come from
+    y = np.concatenate([np.where(ring, np.round(np.clip(1.0 - f[:, 0], 0, 1) * 15) / 15, 0.0) for f in np.split(x, 8)])
+    model = ErsEstimator(max_empty_cdgt=15, n_trees=5).fit_ring(x, y, len(points))
+    np.testing.assert_array_equal(model.reachable, (y.reshape(8, -1) > 0).any(axis=0))
+    assert model.n_train == 8 * int(model.reachable.sum()) < len(x)
+    loaded = ErsEstimator.load(model.save(tmp_path / "ring.skops"))
+    np.testing.assert_array_equal(loaded.reachable, model.reachable)
+    est = loaded.estimate(scenes[0], points)
+    assert est.shape == (len(points),) and np.all(est[~model.reachable] == 0)
+    np.testing.assert_array_equal(est[model.reachable], model.predict(feature_matrix(FEATURES, scenes[0], points[model.reachable])))
+    with pytest.raises(ValueError, match="grid of"):
+        loaded.estimate(scenes[0], grid_points(5, 0.5))
+    with pytest.raises(ValueError, match="whole scenes"):
+        ErsEstimator(max_empty_cdgt=15, n_trees=2).fit_ring(x[:-1], y[:-1], len(points))
+
+
 @pytest.fixture(scope="module")
 def generation(tmp_path_factory, table):
     """A 3-scene generation folder on the tiny grid, its empty-scene table pre-cached."""

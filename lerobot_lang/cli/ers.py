@@ -202,7 +202,7 @@ def _features_and_labels(folders: list[Path], names: tuple[str, ...], cache: Pat
             max_cdgt.add(label.max_empty_cdgt)
     if len(configs) > 1 or len(max_cdgt) > 1:
         raise InputError(f"--data folders use different grids/approaches: {sorted(configs)}")
-    return np.vstack(xs), np.concatenate(ys), max_cdgt.pop(), len(xs)
+    return np.vstack(xs), np.concatenate(ys), max_cdgt.pop(), len(xs), len(points)
 
 
 def run_train(args) -> int:
@@ -219,16 +219,17 @@ def run_train(args) -> int:
     if args.with_empty_ers and args.scene_map:
         raise InputError("--with-empty-ers and --scene-map are two different feature sets: pick one")
     names = (*FEATURES, EMPTY_ERS) if args.with_empty_ers else (*FEATURES, *SCENE_MAP) if args.scene_map else FEATURES
-    x, y, max_cdgt, n_scenes = _features_and_labels(args.data, names, args.cache)
+    x, y, max_cdgt, n_scenes, n_points = _features_and_labels(args.data, names, args.cache)
     start = time.perf_counter()
-    with tqdm(total=1, desc=f"fitting {args.trees} trees on {len(x)} samples", unit="fit") as bar:
+    with tqdm(total=1, desc=f"fitting {args.trees} trees on the reachable points of {n_scenes} scenes", unit="fit") as bar:
         estimator = ErsEstimator(max_cdgt, n_trees=args.trees, seed=args.seed, n_jobs=1,
-                                 min_samples_leaf=args.min_samples_leaf, feature_names=names).fit(x, y)
+                                 min_samples_leaf=args.min_samples_leaf, feature_names=names).fit_ring(x, y, n_points)
         bar.update(1)
     estimator.save(args.out)
     described = ", ".join(FEATURES) + (f" + the {len(SCENE_MAP)}-feature scene map" if args.scene_map else
                                        f", {EMPTY_ERS}" if args.with_empty_ers else "")
-    print(f"trained on {len(x)} samples ({n_scenes} scenes, features {described}) "
+    print(f"trained on {estimator.n_train} samples ({n_scenes} scenes x the {int(estimator.reachable.sum())} of "
+          f"{n_points} grid points with ERS > 0 in some scene; features {described}) "
           f"in {time.perf_counter() - start:.1f} s -> {args.out}")
     return 0
 

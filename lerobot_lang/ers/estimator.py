@@ -5,8 +5,11 @@ aggregating ("bagging") method to predict the value of the ERS": scikit-learn's 
 over DecisionTreeRegressor (CART). Brute-force ERS values are multiples of 1 / max CDGT(p, {}), so
 an average of trees below ``zero_below_steps`` (default 0.5) of that step is reported as 0 (our
 choice: it keeps the estimate from being a small positive number where every brute-force
-neighbour is 0, which would be a Type 3 error; 0 reports the raw average). Saved with skops;
-loading accepts only the types listed in TRUSTED_TYPES.
+neighbour is 0, which would be a Type 3 error; 0 reports the raw average). ``reachable`` (ours):
+the grid points where some training scene has ERS > 0 (the obstacle-free ring: clutter only removes
+grasps, so a point with no feasible grasp in the empty scene has none in any scene, and the brute
+force skips it too); :meth:`estimate` computes features and trees on those points alone and reports
+0 elsewhere. Saved with skops; loading accepts only the types listed in TRUSTED_TYPES.
 """
 
 from __future__ import annotations
@@ -17,7 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from lerobot_lang.errors import InputError
-from lerobot_lang.ers.features import FEATURE_SETS, FEATURES
+from lerobot_lang.ers.features import FEATURE_SETS, FEATURES, feature_matrix
 
 N_TREES = 200
 # skops refuses every type it does not know to be safe; a bagged tree model only adds sklearn's Tree.
@@ -42,6 +45,7 @@ class ErsEstimator:
         self.n_train = 0
         self.feature_names = tuple(feature_names)
         self.zero_below_steps = 0.5
+        self.reachable: np.ndarray | None = None  # bool per grid point; None: every point
 
     @property
     def zero_below(self) -> float:
@@ -51,6 +55,27 @@ class ErsEstimator:
         self.model.fit(np.asarray(features, dtype=np.float64), np.asarray(ers, dtype=np.float64))
         self.n_train = len(features)
         return self
+
+    def fit_ring(self, features: np.ndarray, ers: np.ndarray, n_points: int) -> ErsEstimator:
+        """Fit on the grid points where some scene's ERS > 0 (``features`` / ``ers``: scene-major, ``n_points``
+        rows a scene), and keep that mask as :attr:`reachable`."""
+        ers = np.asarray(ers, dtype=np.float64)
+        if len(ers) % n_points:
+            raise ValueError(f"{len(ers)} samples are not whole scenes of {n_points} grid points")
+        self.reachable = (ers.reshape(-1, n_points) > 0).any(axis=0)
+        rows = np.tile(self.reachable, len(ers) // n_points)
+        return self.fit(np.asarray(features)[rows], ers[rows])
+
+    def estimate(self, scene, points: np.ndarray, empty_ers: np.ndarray | None = None) -> np.ndarray:
+        """ERS_est at every grid point of a scene: features and trees at the :attr:`reachable` points, 0 elsewhere."""
+        if self.reachable is None:
+            return self.predict(feature_matrix(self.feature_names, scene, points, empty_ers))
+        if len(self.reachable) != len(points):
+            raise ValueError(f"the model knows a grid of {len(self.reachable)} points, not {len(points)}")
+        out = np.zeros(len(points))
+        inner = None if empty_ers is None else empty_ers[self.reachable]
+        out[self.reachable] = self.predict(feature_matrix(self.feature_names, scene, points[self.reachable], inner))
+        return out
 
     def predict(self, features: np.ndarray) -> np.ndarray:
         est = np.clip(self.bagged_mean(features), 0.0, 1.0)
@@ -77,7 +102,9 @@ class ErsEstimator:
 
         self.model.n_jobs = 1
         payload = {"model": self.model, "max_empty_cdgt": self.max_empty_cdgt, "n_train": self.n_train,
-                   "features": list(self.feature_names)}
+                   "features": list(self.feature_names),
+                   "reachable": None if self.reachable is None else [int(i) for i in np.flatnonzero(self.reachable)],
+                   "grid_points": None if self.reachable is None else len(self.reachable)}
         return atomic_write_bytes(path, sio.dumps(payload))
 
     @staticmethod
@@ -98,4 +125,7 @@ class ErsEstimator:
             raise ValueError(f"{path}: features {list(names)} are not one of {[list(f) for f in FEATURE_SETS]}")
         out = ErsEstimator(payload["max_empty_cdgt"], feature_names=names, model=payload["model"])
         out.n_train = int(payload["n_train"])
+        if payload.get("reachable") is not None:  # models saved before 2026-12-24 evening: every point
+            out.reachable = np.zeros(int(payload["grid_points"]), dtype=bool)
+            out.reachable[np.asarray(payload["reachable"], dtype=np.intp)] = True
         return out

@@ -8,7 +8,6 @@ import numpy as np
 
 from lerobot_lang.ers.cdgt import ErsConfig, GraspTable
 from lerobot_lang.ers.dataset import SceneLabel
-from lerobot_lang.ers.features import feature_matrix
 from lerobot_lang.ers.scene import CUP_HEIGHT, CUP_RADIUS, ErsScene, grid_points
 
 CMAP = "jet"
@@ -115,8 +114,7 @@ def write_plots(out: Path, labels: list[SceneLabel], config: ErsConfig, estimato
         written.append(atomic_write_json(out / "ring.json", ring_profile(table.cdgt / table.max_cdgt, table.points)))
     estimates = {}
     for label in tqdm(labels, desc="plotting", unit="scene"):
-        est = None if estimator is None else estimator.predict(
-            feature_matrix(estimator.feature_names, label.scene, points, empty_ers))
+        est = None if estimator is None else estimator.estimate(label.scene, points, empty_ers)
         estimates[label.index] = est
         written.append(scene_figure(out / f"scene_{label.index:05d}.png", label, config, est))
     if rrd:

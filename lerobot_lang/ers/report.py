@@ -21,18 +21,17 @@ from lerobot_lang.ers.evaluate import (
     format_table,
     table_by_obstacle_count,
 )
-from lerobot_lang.ers.features import feature_matrix
 from lerobot_lang.ers.io import atomic_write_bytes, atomic_write_json
 from lerobot_lang.ers.scene import grid_points
 
 
 def estimate_scene(estimator: ErsEstimator, scene, points: np.ndarray,
-                   empty_ers: np.ndarray | None = None) -> tuple[np.ndarray, float]:
-    """ERS_est for every grid point, and the seconds it took (features + trees), best of 3 runs."""
+                   empty_ers: np.ndarray | None = None, repeats: int = 3) -> tuple[np.ndarray, float]:
+    """ERS_est for every grid point, and the seconds it took (features + trees in one call), best of ``repeats``."""
     best = np.inf
-    for _ in range(3):
+    for _ in range(repeats):
         start = time.perf_counter()
-        est = estimator.predict(feature_matrix(estimator.feature_names, scene, points, empty_ers))
+        est = estimator.estimate(scene, points, empty_ers)
         best = min(best, time.perf_counter() - start)
     return est, best
 
