@@ -5,7 +5,8 @@
 
 10 batches of ``--batch-size`` random samples of the dataset (lerobot's reader with the policy's delta
 windows) are read once; the policy takes 3 warm-up steps, then passes over the 10 batches
-``--repeats`` times (forward, backward, Adam), one torch thread; it prints the median and the best
+``--repeats`` times (forward, backward, the policy's optimizer preset as lerobot-train builds it: Adam,
+fused with ``policy.optimizer_fused=true``), one torch thread; it prints the median and the best
 pass's seconds per step and training samples/s. Compare variants (``policy.FIELD=VALUE`` overrides,
 or two checkouts through ``PYTHONPATH=<checkout>``, run from outside the repository) back to back
 under the same load.
@@ -52,7 +53,7 @@ def main() -> None:
     batches = [pre(lerobot_collate_fn(samples[i * size:(i + 1) * size])) for i in range(10)]
     if args.channels_last:
         policy.to(memory_format=torch.channels_last)  # a conv with channels_last weights runs channels_last
-    optimizer = torch.optim.Adam(policy.get_optim_params(), lr=1e-3)
+    optimizer = cfg.get_optimizer_preset().build(policy.get_optim_params())  # lerobot-train's (policy.optimizer_fused=...)
     if args.compile:
         for name, child in policy.named_children():
             if any(True for _ in child.parameters()):

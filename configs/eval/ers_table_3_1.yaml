@@ -1,6 +1,7 @@
 # The ease-of-reach estimator against the brute force (seed 001, chapter 3, Table 3.1): brute-force
 # labels for 900 training scenes (seeds 0..) and 27 test scenes (seeds 100000.., 3 per obstacle
-# count 1-9), bagged regression trees, ARE per obstacle count and the speed-up.
+# count 1-9), bagged regression trees, ARE per obstacle count and the speed-up. The trees learn and
+# estimate only the 296 grid points where some training scene has ERS > 0 (0 elsewhere, exactly).
 # The trees read the seed's five features and the scene map (ours: 96 features of where the clutter
 # stands round the cup and the base, in the frame of the base's line to the cup; `ers train
 # --scene-map`). The seed's five alone, on the same labels: ers_table_3_1_seed_features.yaml
@@ -12,7 +13,7 @@ title: "ERS estimator vs brute force (seed 001 Table 3.1), the seed's five featu
 ers:
   train_scenes: 900   # RESULTS.md, issue 16: with the map, 600 / 900 scenes: ARE 0.0404 / 0.0384 (leaf 5, 25 trees)
   test_scenes: 27
-  trees: 15          # 25 trees of this depth: 2-2.6 ms (out of cache), 15: 0.7 ms at ARE +0.0003 (RESULTS.md)
+  trees: 15          # 25 trees: ARE -0.0003 at ~1.7 x the trees' time (RESULTS.md)
   leaf: 10            # 25 trees: 0.0388 (leaf 5: 0.0384, 20: 0.0400), shallower trees than leaf 5's (RESULTS.md)
   workers: 2
   approach_frame: bearing
