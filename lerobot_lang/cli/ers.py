@@ -31,7 +31,9 @@ EPILOG_TRAIN = """examples:
 
 --scene-map (ours, not the seed's) adds 96 features: where the clutter stands round the cup and the
 base, in the frame of the base's line to the cup (lerobot_lang/ers/features.py); benchmarks/RESULTS.md
-gives its ARE beside the seed's five on the same scenes."""
+gives its ARE beside the seed's five on the same scenes. The trees learn only the grid points where
+some training scene has ERS > 0 (the obstacle-free ring: clutter only removes grasps); the model
+stores them and estimates 0 everywhere else."""
 
 EPILOG_EVALUATE = """examples:
   lerobot-lang ers evaluate --data outputs/ers/test --model outputs/ers/model.skops --out outputs/ers/eval
