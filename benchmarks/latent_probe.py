@@ -7,7 +7,8 @@ pick unseen scenes).
 
 The motor network reads only the encoder's mean mu_z (and its keypoints, with ``motor_keypoints``),
 the task one-hot and the joints, so a policy can reach an unseen scene's target only if those carry
-the target's image position ("mu_z" below: mu_z and the keypoints, when the policy has them). This reads the
+the target's image position ("mu_z" below: mu_z and the keypoints, when the policy has them;
+"keypoints": the keypoints alone). This reads the
 first ``--frames`` frames of every episode (the target has not moved yet), encodes them as the
 policy does at inference, and fits probes from [mu_z ; task one-hot] to the target's box centre
 (x, y in [0, 1] image units) on the first ``--train-episodes`` episodes of ``--root``; it reports R²
@@ -72,9 +73,12 @@ def features(policy, images: torch.Tensor, ids: torch.Tensor) -> dict[str, np.nd
     task = task_one_hot(ids)
     frames = policy._network_frames(images)
     # what the motor reads of a frame: mu_z, then the encoder's keypoints when the policy has motor_keypoints
-    motor = torch.cat([torch.cat(policy.encode(frames[i : i + 256], task[i : i + 256])[::2], 1)
-                       for i in range(0, len(frames), 256)])
-    return {"mu_z": torch.cat([motor, task], 1).numpy(), "pixels": torch.cat([frames.flatten(1), task], 1).numpy()}
+    encoded = [policy.encode(frames[i : i + 256], task[i : i + 256]) for i in range(0, len(frames), 256)]
+    motor = torch.cat([torch.cat([mu, keypoints], 1) for mu, _, keypoints in encoded])
+    out = {"mu_z": torch.cat([motor, task], 1).numpy(), "pixels": torch.cat([frames.flatten(1), task], 1).numpy()}
+    if policy.config.motor_keypoints:  # the keypoints alone (with the task): where the soft arg-maxes point
+        out["keypoints"] = torch.cat([torch.cat([k for *_, k in encoded]), task], 1).numpy()
+    return out
 
 
 def probes():
@@ -123,7 +127,7 @@ def main() -> None:
     results = {"checkpoint": args.checkpoint, "type": policy.config.type, "samples_fit": int(fit.sum()),
                "camera_px": pixels, "network_px": policy.config.image_shape[-1], "rows": []}
     for name, make in probes().items():
-        for source in ("mu_z", "pixels"):
+        for source in x:
             model = make().fit(x[source][fit], y[fit])
             row = {"probe": name, "input": source}
             for label, (features_, targets, mask) in sets.items():
