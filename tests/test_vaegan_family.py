@@ -321,6 +321,7 @@ def _ddp_discriminator_rank(rank: int, world: int, init_file: str, out: str) -> 
     torch.distributed.all_gather(gathered[1], g_grads)
     if rank == 0:
         torch.save({"before": before, "d": gathered[0], "g": gathered[1]}, out)
+    torch.distributed.barrier()  # neither rank leaves (and tears down the file store) before the other is done
     torch.distributed.destroy_process_group()
 
 
