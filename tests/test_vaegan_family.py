@@ -8,6 +8,7 @@ import math
 import os
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -330,8 +331,15 @@ def test_the_discriminator_stays_the_same_in_every_process_of_a_ddp_run(tmp_path
     gradients over the processes at each of its steps inside forward."""
     monkeypatch.setenv("GLOO_SOCKET_IFNAME", "lo")  # both ranks on the loopback, whatever the hostname resolves to
     out = tmp_path / "ranks.pt"
-    torch.multiprocessing.spawn(_ddp_discriminator_rank, args=(2, str(tmp_path / "init"), str(out)), nprocs=2)
-    saved = torch.load(out)
+    ranks = torch.multiprocessing.spawn(_ddp_discriminator_rank, args=(2, str(tmp_path / "init"), str(out)), nprocs=2,
+                                        join=False)
+    deadline = time.monotonic() + 90  # both ranks take ~10 s
+    while not ranks.join(timeout=5) and time.monotonic() < deadline:  # a rank that raised fails the test here
+        pass
+    for process in ranks.processes:  # a rank left at gloo's teardown on a loaded 2-core machine (seen in -n 2 runs)
+        if process.is_alive():
+            process.terminate()
+    saved = torch.load(out)  # what rank 0 gathered after both ranks' steps: missing if either never got there
     assert not torch.equal(saved["before"], saved["d"][0])  # D stepped
     torch.testing.assert_close(saved["d"][0], saved["d"][1])  # and is the same in both processes
     torch.testing.assert_close(saved["g"][0], saved["g"][1])  # DDP averaged the generator's gradients
