@@ -26,7 +26,7 @@ from lerobot_lang.ers.cdgt import GraspTable, scene_cdgt
 from lerobot_lang.ers.dataset import load_generation_config, load_labels
 from lerobot_lang.ers.estimator import ErsEstimator
 from lerobot_lang.ers.features import feature_matrix
-from lerobot_lang.ers.report import estimate_scene
+from lerobot_lang.ers.report import estimate_scene, spread
 from lerobot_lang.ers.scene import grid_points
 
 
@@ -61,7 +61,7 @@ def main() -> None:
         features_s.append(best_seconds(lambda s=label.scene: feature_matrix(estimator.feature_names, s, inner),
                                        args.repeats))
         trees_s.append(best_seconds(lambda x=x: estimator.predict(x), args.repeats))
-    chosen = [labels[i] for i in np.linspace(0, len(labels) - 1, min(args.brute, len(labels))).round().astype(int)]
+    chosen = [labels[i] for i in spread(len(labels), args.brute)]  # as ers evaluate --retime-brute-force picks them
     brute_s = [scene_cdgt(label.scene, table).seconds for label in chosen]
     estimate = np.mean(one_call_s)
     print(f"{len(labels)} scenes: estimator {1e3 * estimate:.2f} ms a scene in one call (timed apart: features "
