@@ -115,6 +115,24 @@ def test_the_bearing_frame_table_is_a_ring_and_its_turned_grasps_hold_the_cup(ta
     assert checked > 0
 
 
+def test_the_planner_returns_only_paths_its_own_check_accepts(monkeypatch):
+    """OMPL's edge checks sample differently from ArmChecker.path_free; a path the second refuses is
+    solved again, and none is returned when every attempt is refused."""
+    from lerobot_lang.ers.cdgt import HOME, ArmChecker, Planner
+
+    checker = ArmChecker(ErsScene(seed=0, obstacles=()))
+    checker.set_base(np.array([-0.6, 0.0]))
+    planner = Planner(checker, plan_time=0.2)
+    goal = HOME + np.array([1.0, 0.3, 0.2, 0.0, 0.0, 0.0])  # free, as is the straight motion to it
+    verdicts = iter([False, True])
+    seen = []
+    monkeypatch.setattr(checker, "path_free", lambda path: seen.append(path) or next(verdicts))
+    path = planner.plan(HOME, goal)
+    assert path is not None and len(seen) == 2 and path is seen[1]
+    monkeypatch.setattr(checker, "path_free", lambda path: False)
+    assert planner.plan(HOME, goal, attempts=2) is None
+
+
 def test_a_table_stored_before_the_approach_frame_loads_as_world_fixed(table, tmp_path):
     import json
     from dataclasses import asdict

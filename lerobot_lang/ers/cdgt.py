@@ -48,6 +48,7 @@ JOINT_LOW = np.array([-2 * np.pi, -np.pi, -np.pi, -np.pi, -np.pi, -np.pi])
 JOINT_HIGH = -JOINT_LOW
 SAFETY_MARGIN = 0.005  # m, contacts closer than this count as collisions
 MOTION_STEP = 0.03  # rad, joint-space step when checking a straight motion
+PLAN_ATTEMPTS = 3  # RRT-Connect solves for a path that ArmChecker.path_free accepts too (Planner.plan)
 IK_POS_TOL, IK_AXIS_TOL = 2e-3, 2e-2  # m, rad
 APPROACH_FRAMES = ("bearing", "world")
 MAX_SOLUTIONS = 3  # IK solutions kept per (grid point, approach): obstacles may block one branch only
@@ -194,7 +195,7 @@ class Planner:
         from ompl import util as ou
 
         ou.setLogLevel(ou.LOG_NONE)
-        self.ob, self.og, self.plan_time = ob, og, plan_time
+        self.ob, self.og, self.plan_time, self.checker = ob, og, plan_time, checker
         self.space = ob.RealVectorStateSpace(6)
         bounds = ob.RealVectorBounds(6)
         for i in range(6):
@@ -213,19 +214,29 @@ class Planner:
             state[i] = float(q[i])
         return state
 
-    def plan(self, q_start: np.ndarray, q_goal: np.ndarray) -> np.ndarray | None:
-        """A collision-free joint path (k, 6) from q_start to q_goal (or a pan equivalent), None within plan_time."""
-        self.setup.clear()
-        self.setup.setStartState(self._state(q_start))
-        goal = self.ob.GoalStates(self.setup.getSpaceInformation())
-        for q in pan_equivalents(q_goal):
-            goal.addState(self._state(q))
-        self.setup.setGoal(goal)
-        self.setup.solve(self.plan_time)
-        if not self.setup.haveExactSolutionPath():
-            return None
-        path = self.setup.getSolutionPath()
-        return np.array([[path.getState(k)[i] for i in range(6)] for k in range(path.getStateCount())])
+    def plan(self, q_start: np.ndarray, q_goal: np.ndarray, attempts: int = PLAN_ATTEMPTS) -> np.ndarray | None:
+        """A collision-free joint path (k, 6) from q_start to q_goal (or a pan equivalent), None within plan_time.
+
+        OMPL checks each edge at its own resolution (Euclidean in joint space), :meth:`ArmChecker.path_free`
+        at MOTION_STEP per joint: their samples differ, so an edge grazing an obstacle can pass one and
+        fail the other. A path is returned only when ``path_free`` accepts it too (a new solve otherwise,
+        up to ``attempts``), so that every stored path is one the scene check reuses.
+        """
+        for _ in range(attempts):
+            self.setup.clear()
+            self.setup.setStartState(self._state(q_start))
+            goal = self.ob.GoalStates(self.setup.getSpaceInformation())
+            for q in pan_equivalents(q_goal):
+                goal.addState(self._state(q))
+            self.setup.setGoal(goal)
+            self.setup.solve(self.plan_time)
+            if not self.setup.haveExactSolutionPath():
+                return None
+            path = self.setup.getSolutionPath()
+            path = np.array([[path.getState(k)[i] for i in range(6)] for k in range(path.getStateCount())])
+            if self.checker.path_free(path):
+                return path
+        return None
 
 
 def pan_equivalents(q: np.ndarray) -> list[np.ndarray]:
