@@ -1,7 +1,7 @@
 """The ERS estimator against the brute force, both timed in this one process (issue 16: >= 1000 x).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/ers_speed.py --data outputs/ers_ring/test \
-        --model outputs/ers_ring/model_scenes900_trees15_leaf10_map.skops --cache outputs/ers_ring/cache --brute 9
+        --model outputs/ers_ring/model_scenes900_trees15_leaf10_map_ring.skops --cache outputs/ers_ring/cache --brute 9 [--cold]
 
 ``ers evaluate`` divides the brute-force seconds stored with each label (timed when the label was
 made, under whatever shared the cores then) by the estimator's seconds timed now (``ers evaluate
@@ -39,6 +39,15 @@ def best_seconds(fn, repeats: int) -> float:
     return best
 
 
+def cold_call_seconds(estimator: ErsEstimator, scene, points: np.ndarray, sweep_mb: int = 64) -> float:
+    """One estimator call timed right after a ``sweep_mb`` buffer was read and written (caches evicted)."""
+    sweep = np.ones(sweep_mb * 2**20 // 8)
+    sweep += 1.0
+    start = time.perf_counter()
+    estimator.estimate(scene, points)
+    return time.perf_counter() - start
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--data", type=Path, required=True, help="a labelled generation folder (the test scenes)")
@@ -46,6 +55,9 @@ def main() -> None:
     parser.add_argument("--cache", type=Path, required=True, help="the folder of the empty-scene grasp table")
     parser.add_argument("--brute", type=int, default=9, help="scenes to brute-force again (default 9)")
     parser.add_argument("--repeats", type=int, default=5, help="estimator timings per scene; the best counts")
+    parser.add_argument("--cold", action="store_true",
+                        help="also time one call per scene right after sweeping a 64 MB buffer through the caches "
+                             "(the worst case: nothing of the trees or the code left in them)")
     args = parser.parse_args()
     config, _ = load_generation_config(args.data)
     table = GraspTable.load(args.cache / f"empty_{config.key()}.npz")
@@ -61,6 +73,7 @@ def main() -> None:
         features_s.append(best_seconds(lambda s=label.scene: feature_matrix(estimator.feature_names, s, inner),
                                        args.repeats))
         trees_s.append(best_seconds(lambda x=x: estimator.predict(x), args.repeats))
+    cold_s = [cold_call_seconds(estimator, label.scene, points) for label in labels] if args.cold else []
     chosen = [labels[i] for i in spread(len(labels), args.brute)]  # as ers evaluate --retime-brute-force picks them
     brute_s = [scene_cdgt(label.scene, table).seconds for label in chosen]
     estimate = np.mean(one_call_s)
@@ -68,6 +81,9 @@ def main() -> None:
           f"{1e3 * np.mean(features_s):.2f} ms + trees {1e3 * np.mean(trees_s):.2f} ms); brute force "
           f"{np.mean(brute_s):.2f} s a scene ({len(chosen)} scenes, obstacles {[c.n_obstacles for c in chosen]}); "
           f"ratio {np.mean(brute_s) / estimate:.0f} x")
+    if cold_s:
+        print(f"caches swept before each call: estimator {1e3 * np.mean(cold_s):.2f} ms a scene, "
+              f"ratio {np.mean(brute_s) / np.mean(cold_s):.0f} x")
 
 
 if __name__ == "__main__":
