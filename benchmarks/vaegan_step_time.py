@@ -1,7 +1,7 @@
 """Seconds per training step of a policy in its CPU preset, in memory (issue 15: the VAE-GAN family's step cost).
 
     OMP_NUM_THREADS=1 .venv/bin/python benchmarks/vaegan_step_time.py DS configs/train/vaegan_mdn_tabletop_pick_cpu.yaml \\
-        [policy.visual_loss_frames=1 ...] [--batch-size 16] [--repeats 5]
+        [policy.visual_loss_frames=1 ...] [--batch-size 16] [--repeats 5] [--profile 25]
 
 10 batches of ``--batch-size`` random samples of the dataset (lerobot's reader with the policy's delta
 windows) are read once; the policy takes 3 warm-up steps, then passes over the 10 batches
@@ -38,6 +38,8 @@ def main() -> None:
                         help="torch.compile (inductor) each of the policy's child networks in place first")
     parser.add_argument("--channels-last", action="store_true",
                         help="the policy's conv weights in torch.channels_last memory format")
+    parser.add_argument("--profile", type=int, default=0, metavar="N",
+                        help="after the timing, one more pass under torch.profiler: its N costliest ops by self CPU time")
     args = parser.parse_args()
 
     torch.set_num_threads(1)
@@ -79,6 +81,11 @@ def main() -> None:
     median, best = statistics.median(passes), min(passes)
     print(f"{args.config} {' '.join(args.overrides)} batch {size}: {median:.3f} s/step median, {best:.3f} best; "
           f"{size / median:.0f} samples/s median, {size / best:.0f} best")
+    if args.profile:
+        with torch.profiler.profile(activities=[torch.profiler.ProfilerActivity.CPU]) as profiler:
+            for batch in batches:
+                step(batch)
+        print(profiler.key_averages().table(sort_by="self_cpu_time_total", row_limit=args.profile))
 
 
 if __name__ == "__main__":

@@ -1,5 +1,5 @@
 # CPU preset of asor_ia (issue 15, item 3): frames resized to 32x32 inside the policy (image_size: 32),
-# conv widths 16-32-64-64, windows of 4 frames, 16 windows a step; the authors' frames are 128x128
+# conv widths 8-16-32-64, windows of 4 frames, 16 windows a step; the authors' frames are 128x128
 # with widths 128-...-1024 (see asor_ia_tabletop_pick.yaml). Frames through the decoded-frame cache. The MDN's
 # Gaussians are diagonal (mdn_sigma), not the authors' isotropic ones.
 #   lerobot-lang build sim --task pick --episodes 350 --seed 0 --out data/tabletop_pick_64 --camera-size 64x64 --workers 2
@@ -16,7 +16,9 @@ policy:
   camera_key: observation.images.top
   image_size: 32
   latent_dim: 64
-  widths: [16, 32, 64, 64]
+  # 8-16-32-64 since 2026-12-24 (was 16-32-64-64): 215-241 training samples/s against 175-198, and it
+  # memorises no worse (RESULTS.md, issue 15: the ASOR types' widths)
+  widths: [8, 16, 32, 64]
   sequence_length: 4
   mdn_sigma: diagonal      # one sigma per joint (the authors': one per component; RESULTS.md, issue 15 memorise)
   # issue 15's memorise levers (RESULTS.md): Adam 1e-3, chunks of 10 commands blended by ACT's temporal

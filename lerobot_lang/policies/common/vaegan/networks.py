@@ -158,7 +158,9 @@ class TaskAttention(nn.Module):
         self.colour_head = nn.Sequential(nn.Linear(w2, psi_dim), nn.LeakyReLU(0.2), nn.Linear(psi_dim, n_colours))
 
     def forward(self, image: torch.Tensor, task: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        phi = F.adaptive_avg_pool2d(self.features(image), self.grid)  # (B, d_phi, g, g): K = g*g regions
+        phi = self.features(image)
+        if phi.shape[-2:] != (self.grid, self.grid):  # already g x g at the CPU preset's 32² (the pool costs 5 % a step)
+            phi = F.adaptive_avg_pool2d(phi, self.grid)  # (B, d_phi, g, g): K = g*g regions
         psi = torch.tanh(self.w_f(phi) + self.task_mlp(task)[:, :, None, None])  # eq 5.8
         attention = threshold_attention(torch.sigmoid(self.w_p(psi)), self.threshold)  # eqs 5.9, 5.10
         pooled = (phi * attention).sum(dim=(2, 3))
