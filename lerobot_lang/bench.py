@@ -129,7 +129,7 @@ def attended(episode: dict, attention_rows: list[int | None], first: int, end: i
         return None
     command, row = given[-1]
     target_class = ObjectSpec(**episode["spec"]["scene"][target]).class_id
-    return int(round(command["objects"][row * 5])) == target_class
+    return round(command["objects"][row * 5]) == target_class
 
 
 def command_attention_rows(loaded: tuple, episode: dict) -> list[int]:
